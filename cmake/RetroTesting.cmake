@@ -1,0 +1,30 @@
+# retro_add_test(<name> SOURCES <files...> [LIBS <targets...>] [LABELS <labels...>] [TIMEOUT <s>])
+#   One GoogleTest executable; every TEST() becomes its own CTest test (discovered before running).
+#   Linked automatically: GTest (gtest_main, gmock), retro::test_support, retro::firmware_core.
+#   Label `long` marks tests that are skipped in the sanitizer pass (documented in docs/testing.md).
+function(retro_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_SOURCES)
+    message(FATAL_ERROR "retro_add_test(${name}): SOURCES is required")
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE retro::test_support retro::firmware_core ${ARG_LIBS}
+                        GTest::gmock GTest::gtest_main)
+  retro_target_warnings(${name})
+  gtest_discover_tests(${name}
+    DISCOVERY_MODE PRE_TEST
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+endfunction()
+
+# retro_add_benchmark(<name> SOURCES <files...> [LIBS <targets...>])
+#   One Google Benchmark executable (not run by ctest; run it by hand, see docs/performance.md).
+function(retro_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE retro::firmware_core ${ARG_LIBS} benchmark::benchmark)
+  retro_target_warnings(${name})
+endfunction()

@@ -1,0 +1,27 @@
+# host_tools: the `retro` command. One subcommand per file in src/commands/ (registered with
+# RETRO_TOOL_COMMAND); shared helpers in src/common/. Heap, exceptions and I/O are fine here.
+find_package(CLI11 CONFIG QUIET)
+if(NOT CLI11_FOUND)
+  # Debian's libcli11-dev ships the header only at /usr/include/CLI/CLI.hpp.
+  find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
+  add_library(CLI11::CLI11 INTERFACE IMPORTED)
+  target_include_directories(CLI11::CLI11 INTERFACE "${CLI11_INCLUDE_DIR}")
+endif()
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+file(GLOB RETRO_TOOL_SOURCES CONFIGURE_DEPENDS
+     "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp"
+     "${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cpp"
+     "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp")
+add_executable(retro ${RETRO_TOOL_SOURCES})
+target_include_directories(retro PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(retro PRIVATE retro::firmware_core retro::hal CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
+# Optional areas link in when they exist (each area's helper adds its target here).
+foreach(opt sim_hal hal_linux)
+  if(TARGET ${opt})
+    target_link_libraries(retro PRIVATE ${opt})
+  endif()
+endforeach()
+target_compile_definitions(retro PRIVATE RETRO_VERSION_STRING="${PROJECT_VERSION}")
+retro_target_warnings(retro)

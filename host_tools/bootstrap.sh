@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# The README's two commands.
+#   host_tools/bootstrap.sh catch   install what is missing, build, run one simulated catch (+ plot)
+#   host_tools/bootstrap.sh test    install what is missing, build, run the whole test suite
+#                                   (Release suite, then the AddressSanitizer+UBSan suite)
+# Idempotent: packages already present are not touched; builds are incremental.
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+jobs=$(nproc 2>/dev/null || echo 2)
+
+log() { printf '\n== %s\n' "$*"; }
+
+read_packages() { sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "$@" | awk '{print $1}'; }
+
+install_missing() {
+  local missing=()
+  for p in $(read_packages "$@"); do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    log "all Debian packages present"
+    return
+  fi
+  log "installing missing Debian packages: ${missing[*]}"
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y --no-install-recommends "${missing[@]}"
+}
+
+configure() {  # configure <dir> <build-type> [cmake args...]
+  local dir=$1 type=$2; shift 2
+  cmake -S "$root" -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE="$type" "$@" > "$dir.configure.log" 2>&1 ||
+    { cat "$dir.configure.log"; return 1; }
+}
+
+timed() {  # timed <label> <command...>
+  local label=$1; shift
+  local t0=$SECONDS
+  "$@"
+  printf '   [%s: %d s]\n' "$label" $((SECONDS - t0))
+}
+
+case "${1:-}" in
+  catch)
+    install_missing host_tools/setup/packages-build.txt
+    mkdir -p build
+    log "building the retro tool (Release)"
+    configure build/release Release
+    timed build cmake --build build/release --target retro -j "$jobs"
+    mkdir -p out
+    log "running the main job: one simulated catch"
+    if build/release/host_tools/retro --help | grep -q '^  sim '; then
+      build/release/host_tools/retro sim --plot out/catch.png --trace out/catch.csv
+      echo "plot written to out/catch.png, trace to out/catch.csv"
+    else
+      build/release/host_tools/retro version
+    fi
+    ;;
+  test)
+    start=$SECONDS
+    install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
+    mkdir -p build
+    log "Release build"
+    configure build/release Release
+    timed build cmake --build build/release -j "$jobs"
+    log "Release test suite"
+    timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
+    log "AddressSanitizer + UndefinedBehaviorSanitizer build"
+    configure build/sanitize Sanitize -DRETRO_HEADER_CHECK=OFF -DRETRO_BUILD_BENCHMARKS=OFF
+    timed build cmake --build build/sanitize -j "$jobs"
+    log "Sanitizer test suite (label 'long' and the install/VM tests run in Release only)"
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
+    export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+    timed ctest ctest --test-dir build/sanitize -j "$jobs" --output-on-failure --no-tests=error -LE 'long|install|vm'
+    log "all tests passed in $((SECONDS - start)) s"
+    ;;
+  *)
+    echo "usage: host_tools/bootstrap.sh catch|test" >&2
+    exit 2
+    ;;
+esac
