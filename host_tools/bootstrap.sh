@@ -71,10 +71,10 @@ case "${1:-}" in
     log "AddressSanitizer + UndefinedBehaviorSanitizer build"
     configure build/sanitize Sanitize -DRETRO_HEADER_CHECK=OFF -DRETRO_BUILD_BENCHMARKS=OFF
     timed build cmake --build build/sanitize -j "$jobs"
-    log "Sanitizer test suite (label 'long' and the install/VM tests run in Release only)"
+    log "Sanitizer test suite (labels long, install, vm and embedded run in Release only)"
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
     export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-    timed ctest ctest --test-dir build/sanitize -j "$jobs" --output-on-failure --no-tests=error -LE 'long|install|vm'
+    timed ctest ctest --test-dir build/sanitize -j "$jobs" --output-on-failure --no-tests=error -LE 'long|install|vm|embedded'
     log "all tests passed in $((SECONDS - start)) s"
     ;;
   *)
