@@ -1,0 +1,63 @@
+#pragma once
+// The DDP solver's scratch memory: everything a solve writes besides the Solution. Preallocated,
+// fixed size: sizeof(Workspace<P, T>) + sizeof(Solution<P, T>) is the solver's whole memory footprint.
+#include <array>
+#include <cstdint>
+
+#include "retro/core/fixed_types.hpp"
+#include "retro/ddp/box_qp.hpp"
+#include "retro/ddp/problem.hpp"
+
+namespace retro::ddp {
+
+enum class SolverPhase : std::uint8_t {
+  idle = 0,        // nothing begun (or the last solve ended)
+  need_backward,   // derivatives at the nominal are current; next: backward pass
+};
+
+template <Problem P, int T>
+struct Workspace {
+  using S = typename P::Scalar;
+  static constexpr int NX = P::NX;
+  static constexpr int NU = P::NU;
+
+  typename P::Data data{};               // the problem's own scratch (e.g. ArmData)
+  Vec<S, NX> x0 = Vec<S, NX>::Zero();    // initial state of the current solve
+  std::array<Vec<S, NU>, T> u_lower{};   // control box, cached at begin()
+  std::array<Vec<S, NU>, T> u_upper{};
+  bool bounded = false;                  // any finite bound (else the box QP is skipped)
+
+  // Cost derivatives at the nominal (dynamics derivatives live in the Solution).
+  std::array<Vec<S, NX>, T + 1> l_x{};
+  std::array<Vec<S, NU>, T> l_u{};
+  std::array<Mat<S, NX, NX>, T + 1> l_xx{};
+  std::array<Mat<S, NU, NU>, T> l_uu{};
+  std::array<Mat<S, NU, NX>, T> l_ux{};
+
+  // Line-search candidate.
+  std::array<Vec<S, NX>, T + 1> x_try{};
+  std::array<Vec<S, NU>, T> u_try{};
+  S cost_try = S(0);
+
+  // One stage of the backward pass.
+  Vec<S, NX> Q_x = Vec<S, NX>::Zero();
+  Vec<S, NU> Q_u = Vec<S, NU>::Zero();
+  Mat<S, NX, NX> Q_xx = Mat<S, NX, NX>::Zero();
+  Mat<S, NU, NX> Q_ux = Mat<S, NU, NX>::Zero();
+  Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();
+  Mat<S, NX, NX> fxT_Vxx = Mat<S, NX, NX>::Zero();
+  Mat<S, NU, NX> fuT_Vxx = Mat<S, NU, NX>::Zero();
+  Mat<S, NX, NU> KT_Quu = Mat<S, NX, NU>::Zero();
+  Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();  // full-DDP second-order terms
+  Mat<S, NU, NX> H_ux = Mat<S, NU, NX>::Zero();
+  Mat<S, NU, NU> H_uu = Mat<S, NU, NU>::Zero();
+  BoxQpResult<S, NU> qp{};
+
+  S d1 = S(0);  // sum_t k' Q_u        (expected change for step a: a d1 + a^2 d2 / 2)
+  S d2 = S(0);  // sum_t k' Q_uu k
+  S regularisation = S(0);
+  SolverPhase phase = SolverPhase::idle;
+  int attempts = 0;  // backward passes in this solve (bounds the total work)
+};
+
+}  // namespace retro::ddp
