@@ -1,0 +1,21 @@
+// Entry point of the bare-metal test image: runs the shared program (program.hpp) and prints its lines
+// over semihosting. RETRO_IMAGE_SCALAR (double or float) is set per image by CMakeLists.txt.
+#include <cstddef>
+
+#include "program.hpp"
+#include "semihosting.hpp"
+
+#ifndef RETRO_IMAGE_SCALAR
+#error "RETRO_IMAGE_SCALAR must be double or float"
+#endif
+
+extern "C" std::size_t retro_stack_high_water_bytes();
+extern "C" int retro_image_main();
+
+extern "C" int retro_image_main() {
+  retro::embedded::Report report(&retro::embedded::semihosting_write);
+  report.comment("retro embedded image (Cortex-M7, qemu mps2-an500), scalar " RETRO_IMAGE_SCALAR_NAME);
+  const int status = retro::embedded::run_program<RETRO_IMAGE_SCALAR>(report);
+  report.comment_integer("stack_high_water_bytes", static_cast<long>(retro_stack_high_water_bytes()));
+  return status;
+}
