@@ -9,6 +9,9 @@ install(TARGETS firmware_core hal EXPORT retroTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+if(TARGET hal_linux)  # Linux deployment backend (hal/src)
+  install(TARGETS hal_linux EXPORT retroTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 if(TARGET sim_hal)
   install(DIRECTORY sim_hal/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(TARGETS sim_hal EXPORT retroTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,0 +1,10 @@
+# Simulated CiA 402 drives (CANopen slaves over any CanTransport: SocketCAN/vcan or the in-memory bus).
+# Plant-independent for now (independent joints); a coupled plant plugs in through retro::sim::JointPlant.
+add_library(sim_drives STATIC src/sim_drive.cpp)
+add_library(retro::sim_drives ALIAS sim_drives)
+target_include_directories(sim_drives PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(sim_drives PUBLIC retro::hal_linux)
+target_compile_features(sim_drives PUBLIC cxx_std_20)
+retro_target_warnings(sim_drives)
