@@ -1,0 +1,15 @@
+# Arm model tests: against Orocos KDL (independent reference, test-only dependency) and properties
+# (ABA inverts RNEA, SPD mass matrix, derivatives vs finite differences, energy conservation,
+# allocation-free, bit-identical), plus the `retro model` command end to end.
+find_package(orocos_kdl REQUIRED CONFIG)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+retro_add_test(test_model
+  SOURCES test_model_kdl.cpp test_model_properties.cpp
+  LIBS ${orocos_kdl_LIBRARIES} nlohmann_json::nlohmann_json
+  LABELS model)
+target_include_directories(test_model SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+if(TARGET retro)
+  add_dependencies(test_model retro)
+  target_compile_definitions(test_model PRIVATE RETRO_TOOL_PATH="$<TARGET_FILE:retro>")
+endif()

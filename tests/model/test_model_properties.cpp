@@ -1,0 +1,1 @@
+// Property tests of the arm model (filled in by the next commit).
