@@ -1,0 +1,2 @@
+# Deployment HAL figures (run by hand; docs/hal.md): real-time loop wake-up latency.
+retro_add_benchmark(rt_latency SOURCES rt_latency.cpp LIBS retro::hal_linux)
