@@ -1,0 +1,123 @@
+#pragma once
+// RETRO adjustment in the first-order sensitivity form (docs/retro_math.md section 7): the exact
+// first-order change of the DDP optimum when the target o_t (a parameter of the cost) moves by d_t.
+// The target term 1/2 (h(x) - o)^T W (h(x) - o) has l_xp d = -H^T W d and l_up = 0. One backward sweep
+// with the DDP's own Q_uu and K (v_t = dV_x/do . d along the nominal):
+//   v_T = -H_T^T W_T d_T
+//   dQ_x = -H_t^T W_t d_t + f_x^T v_{t+1},  dQ_u = f_u^T v_{t+1}
+//   dk_t = -Q_uu^-1 dQ_u   (free controls only),   v_t = dQ_x + K_t^T dQ_u
+// and one forward sweep with the feedback gains:
+//   delta_x_0 = 0,  delta_u_t = dk_t + K_t delta_x_t,  delta_x_{t+1} = f_x delta_x_t + f_u delta_u_t.
+// Exact (not only first order) for a linear-quadratic problem; O(T NX^2) per adjustment after the
+// Q_uu factors are cached once per linearisation (prepare_sensitivity, O(T NU^3)). No allocation.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <type_traits>
+
+#include <Eigen/Cholesky>
+
+#include "retro/adjust/adjust_status.hpp"
+#include "retro/adjust/adjustment.hpp"
+#include "retro/adjust/belief_shift.hpp"
+#include "retro/adjust/nominal.hpp"
+#include "retro/core/finite.hpp"
+#include "retro/core/fixed_types.hpp"
+
+namespace retro::adjust {
+
+// Cache: the Cholesky factors of Q_uu (restricted to the free controls) for one linearisation.
+template <typename Scalar, int NU, int T>
+struct SensitivityCache {
+  std::array<Eigen::LLT<Mat<Scalar, NU, NU>>, detail::extent<T>> q_uu_llt{};
+  std::uint32_t linearisation_revision = 0;
+  bool valid = false;
+};
+
+template <typename Scalar, int NX, int NU, int T>
+struct SensitivityWorkspace {
+  std::array<Vec<Scalar, NX>, detail::extent<T + 1>> v{};       // v_t = (d V_x / d o) d, the value-gradient change
+  std::array<Vec<Scalar, NU>, detail::extent<T>> dk{};          // feedforward change
+  std::array<Vec3<Scalar>, detail::extent<T + 1>> d_target{};   // d_t = mu'_t - mu_t (m)
+};
+
+// Factors Q_uu[t] (free controls) once per linearisation. Failure modes: invalid_input (non-finite
+// nominal), control_metric_not_positive (a Q_uu not positive definite on the free controls: the DDP
+// solution is not a strict local minimum). On failure cache.valid is false.
+template <typename Scalar, int NX, int NU, int T>
+AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, SensitivityCache<Scalar, NU, T>& cache) noexcept {
+  cache.valid = false;
+  if (!nominal_finite(n)) return AdjustStatus::invalid_input;
+  for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t)
+    if (!detail::factor_masked(n.Q_uu[t], n.u_free[t], cache.q_uu_llt[t])) return AdjustStatus::control_metric_not_positive;
+  cache.linearisation_revision = n.linearisation_revision;
+  cache.valid = true;
+  return AdjustStatus::ok;
+}
+
+// The sensitivity adjustment for a given target displacement d_t (t = 0..T, m).
+// Failure modes: not_prepared (cache invalid or for another linearisation), invalid_input (non-finite
+// nominal or displacement). On failure out is all zero with out.status set.
+template <typename Scalar, int NX, int NU, int T>
+AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n,
+                                             const SensitivityCache<Scalar, NU, T>& cache,
+                                             std::type_identity_t<std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>> d,
+                                             SensitivityWorkspace<Scalar, NX, NU, T>& ws,
+                                             Adjustment<Scalar, NX, NU, T>& out) noexcept {
+  out.set_zero();
+  out.form = AdjustForm::sensitivity;
+  out.plan_revision = n.plan_revision;
+  const auto fail = [&out](AdjustStatus st) noexcept {
+    out.set_zero();
+    out.status = st;
+    return st;
+  };
+  if (!cache.valid || cache.linearisation_revision != n.linearisation_revision) return fail(AdjustStatus::not_prepared);
+  if (!nominal_finite(n)) return fail(AdjustStatus::invalid_input);
+  constexpr auto kT = static_cast<std::size_t>(T);
+  for (std::size_t t = 0; t <= kT; ++t)
+    if (!all_finite(d[t])) return fail(AdjustStatus::invalid_input);
+  Vec3<Scalar> wd = n.target_weight[kT] * d[kT];
+  ws.v[kT].noalias() = -(n.task_jacobian[kT].transpose() * wd);
+  Vec<Scalar, NX> dqx;
+  Vec<Scalar, NU> dqu;
+  for (std::size_t i = kT; i-- > 0;) {
+    wd.noalias() = n.target_weight[i] * d[i];
+    dqx.noalias() = n.f_x[i].transpose() * ws.v[i + 1];
+    dqx.noalias() -= n.task_jacobian[i].transpose() * wd;
+    dqu.noalias() = n.f_u[i].transpose() * ws.v[i + 1];
+    detail::solve_masked(cache.q_uu_llt[i], n.u_free[i], dqu, ws.dk[i]);
+    ws.dk[i] = -ws.dk[i];
+    for (int j = 0; j < NU; ++j)
+      if (n.u_free[i](j) == Scalar(0)) dqu(j) = Scalar(0);
+    ws.v[i] = dqx;
+    ws.v[i].noalias() += n.K[i].transpose() * dqu;
+  }
+  out.delta_x[0].setZero();
+  for (std::size_t t = 0; t < kT; ++t) {
+    out.delta_u[t] = ws.dk[t];
+    out.delta_u[t].noalias() += n.K[t] * out.delta_x[t];
+    out.delta_x[t + 1].noalias() = n.f_x[t] * out.delta_x[t];
+    out.delta_x[t + 1].noalias() += n.f_u[t] * out.delta_u[t];
+  }
+  for (std::size_t t = 0; t < kT; ++t)
+    if (!all_finite(out.delta_u[t]) || !all_finite(out.delta_x[t + 1])) return fail(AdjustStatus::invalid_input);
+  out.status = AdjustStatus::ok;
+  return AdjustStatus::ok;
+}
+
+// The sensitivity adjustment for a belief shift: d_t = mu'_t - mu_t (the quadratic cost's expectation
+// depends on the covariance only through a constant trace term, which does not move the optimum).
+// Failure modes: those of sensitivity_adjust_displacement, plus invalid_input for a non-finite mean.
+template <typename Scalar, int NX, int NU, int T>
+AdjustStatus sensitivity_adjust(const Nominal<Scalar, NX, NU, T>& n, const SensitivityCache<Scalar, NU, T>& cache,
+                                BeliefArg<Scalar, T> prior, BeliefArg<Scalar, T> posterior,
+                                SensitivityWorkspace<Scalar, NX, NU, T>& ws,
+                                Adjustment<Scalar, NX, NU, T>& out) noexcept {
+  for (std::size_t t = 0; t <= static_cast<std::size_t>(T); ++t) ws.d_target[t] = posterior[t].mean - prior[t].mean;
+  return sensitivity_adjust_displacement(
+      n, cache, std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>(ws.d_target), ws, out);
+}
+
+}  // namespace retro::adjust
