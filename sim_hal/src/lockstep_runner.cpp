@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 
 namespace retro::sim {
 
@@ -11,8 +12,9 @@ using retro::hal::Nanoseconds;
 using retro::hal::Status;
 
 JointVector panda_ready_pose() {
+  constexpr double pi = std::numbers::pi;
   JointVector q;
-  q << 0.0, -0.785398163397, 0.0, -2.35619449019, 0.0, 1.57079632679, 0.785398163397;
+  q << 0.0, -pi / 4, 0.0, -3 * pi / 4, 0.0, pi / 2, pi / 4;
   return q;
 }
 
@@ -215,7 +217,7 @@ RunResult LockstepRunner::run(retro::hal::PeriodicTask& task, const RunOptions& 
     ++result.ticks;
     if (tracing && (result.ticks - 1) % options.trace_every == 0) {
       if (options.controller_state) cs = options.controller_state();
-      trace.row(retro::hal::to_seconds(now), plant_.state(), arm_, camera_, cs);
+      trace.row(static_cast<double>(now) / 1e9, plant_.state(), arm_, camera_, cs);
     }
     if (outcome == retro::hal::TickOutcome::finished) {
       status = RunStatus::task_finished;

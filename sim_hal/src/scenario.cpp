@@ -219,6 +219,11 @@ void parse_root(const YAML::Node& root, Scenario& s) {
                          c.absolute_tolerance = as_double(y, g);
                          positive(c.absolute_tolerance, y, g);
                        }},
+                      {"absolute_tolerance_velocity",
+                       [&](const YAML::Node& y, const std::string& g) {
+                         c.absolute_tolerance_velocity = as_double(y, g);
+                         positive(c.absolute_tolerance_velocity, y, g);
+                       }},
                       {"max_steps_per_call",
                        [&](const YAML::Node& y, const std::string& g) {
                          const std::uint64_t v = as_u64(y, g);
@@ -341,6 +346,7 @@ std::string scenario_to_yaml(const Scenario& s) {
   y += "integrator:\n";
   y += "  relative_tolerance: " + num(s.integrator.relative_tolerance) + "\n";
   y += "  absolute_tolerance: " + num(s.integrator.absolute_tolerance) + "\n";
+  y += "  absolute_tolerance_velocity: " + num(s.integrator.absolute_tolerance_velocity) + "\n";
   y += "  max_steps_per_call: " + std::to_string(s.integrator.max_steps_per_call) + "\n";
   y += std::string("  analytic_jacobian: ") + (s.integrator.jacobian == JacobianKind::analytic ? "true" : "false") + "\n";
   y += "throws:\n";
