@@ -1,0 +1,8 @@
+# The SocketCAN tests on a real kernel CAN stack: boot Debian's kernel (downloaded once with apt-get
+# download, cached in ~/.cache/retro/vm, never installed) under QEMU TCG with vcan0 and run
+# test_can_socket inside. Label vm: Release suite only. Exit 77 = skipped (no qemu/busybox).
+if(TARGET test_can_socket)
+  add_test(NAME vm_socketcan
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_vm.sh" "${CMAKE_CURRENT_BINARY_DIR}" $<TARGET_FILE:test_can_socket>)
+  set_tests_properties(vm_socketcan PROPERTIES LABELS "vm;can" TIMEOUT 420 SKIP_RETURN_CODE 77)
+endif()
