@@ -33,10 +33,13 @@ std::vector<std::string> run_host(const std::string& scalar) {
   std::vector<std::string> lines;
   g_lines = &lines;
   retro::embedded::Report report(&collect_line);
+  // Static, as in the image (and too large for comfort on a thread's stack).
+  static retro::embedded::ProgramState<float> float_state;
+  static retro::embedded::ProgramState<double> double_state;
   if (scalar == "float") {
-    (void)retro::embedded::run_program<float>(report);
+    (void)retro::embedded::run_program<float>(report, float_state);
   } else {
-    (void)retro::embedded::run_program<double>(report);
+    (void)retro::embedded::run_program<double>(report, double_state);
   }
   g_lines = nullptr;
   return lines;
@@ -120,8 +123,12 @@ int compare(const std::string& path, const std::string& image_scalar, const std:
     }
     if (b.type == 'i' || a.type == 'i') {
       if (a.type != b.type || a.integer != b.integer) {
-        std::cerr << path << ":" << number << ": " << a.key << " = " << a.integer << ", host " << b.integer << "\n";
-        ++failures;
+        // Statuses must agree always; counts (iterations) only at equal precision.
+        const bool must_match = image_scalar == reference_scalar || a.key.find("status") != std::string::npos ||
+                                a.key.find("state") != std::string::npos || a.key.rfind("end.", 0) == 0;
+        std::cerr << path << ":" << number << ": " << a.key << " = " << a.integer << ", host " << b.integer
+                  << (must_match ? "" : " (a count: information only at different precision)") << "\n";
+        if (must_match) ++failures;
       }
       continue;
     }

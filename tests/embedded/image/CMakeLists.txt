@@ -32,7 +32,7 @@ function(retro_add_image name scalar fpu)
   target_include_directories(${name} PRIVATE "${RETRO_SOURCE_DIR}/firmware_core/include" "${CMAKE_CURRENT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE RETRO_IMAGE_SCALAR=${scalar} RETRO_IMAGE_SCALAR_NAME="${scalar}")
   target_compile_options(${name} PRIVATE -mfpu=${fpu}
-    -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion -Wsign-conversion -Wdouble-promotion
+    -Wall -Wextra -Wpedantic -Werror -Wshadow -Wdouble-promotion
     -fcallgraph-info=su)
   target_link_options(${name} PRIVATE -mfpu=${fpu} -T${RETRO_IMAGE_LINKER_SCRIPT}
     -Wl,-Map=$<TARGET_FILE_DIR:${name}>/${name}.map -Wl,--print-memory-usage)

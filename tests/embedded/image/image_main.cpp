@@ -12,10 +12,16 @@
 extern "C" std::size_t retro_stack_high_water_bytes();
 extern "C" int retro_image_main();
 
+namespace {
+// The program's large objects live in .bss, never on the 32 KiB stack.
+retro::embedded::ProgramState<RETRO_IMAGE_SCALAR> g_state;
+}  // namespace
+
 extern "C" int retro_image_main() {
   retro::embedded::Report report(&retro::embedded::semihosting_write);
   report.comment("retro embedded image (Cortex-M7, qemu mps2-an500), scalar " RETRO_IMAGE_SCALAR_NAME);
-  const int status = retro::embedded::run_program<RETRO_IMAGE_SCALAR>(report);
+  const int status = retro::embedded::run_program<RETRO_IMAGE_SCALAR>(report, g_state);
+  report.comment_integer("sizeof_program_state_bytes", static_cast<long>(sizeof(g_state)));
   report.comment_integer("stack_high_water_bytes", static_cast<long>(retro_stack_high_water_bytes()));
   return status;
 }

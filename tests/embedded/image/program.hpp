@@ -5,11 +5,17 @@
 //
 // Everything lives in static storage or on the stack; nothing allocates (the image has no heap at all).
 #include <cmath>
+#include <cstddef>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "report.hpp"
+#include "retro/belief/ball_tracker.hpp"
+#include "retro/belief/belief_trajectory.hpp"
+#include "retro/belief/kl_divergence.hpp"
+#include "retro/ddp/lq_problem.hpp"
+#include "retro/ddp/solver.hpp"
 
 namespace retro::embedded {
 
@@ -40,11 +46,100 @@ void run_libm_section(Report& r) noexcept {
   r.value("libm.atan2", 0, atan2(S(0.3), S(-0.8)));
 }
 
+inline constexpr int kBeliefHorizon = 10;  // belief trajectory steps of the image
+inline constexpr int kLqHorizon = 10;      // generic DDP solver on a small box-constrained LQ problem
+
+// Everything large of the program, in one object the caller puts in static storage (the image's .bss).
+template <typename S>
+struct ProgramState {
+  belief::BallTracker<S> tracker{};
+  belief::BeliefTrajectory<S, kBeliefHorizon> belief{};
+  ddp::LqProblem<S, 4, 2, kLqHorizon> lq{};
+  ddp::Solver<ddp::LqProblem<S, 4, 2, kLqHorizon>, kLqHorizon> lq_solver{};
+};
+
+// Section "belief": eight camera observations of a throw (fixed, with fixed pseudo-noise) through the
+// EKF tracker (4 to initialise, then fused one by one), the predicted belief trajectory, and the KL
+// divergence between two of its steps.
+template <typename S>
+void run_belief_section(Report& r, ProgramState<S>& st) noexcept {
+  st.tracker.reset();
+  // Inputs are formed in S itself, so the float build has no double arithmetic anywhere.
+  const S noise[8][3] = {{S(0.001), S(-0.002), S(0.0005)},  {S(-0.0015), S(0.001), S(0.002)},
+                         {S(0.002), S(0.0005), S(-0.001)},   {S(-0.0005), S(-0.001), S(0.0015)},
+                         {S(0.0012), S(0.002), S(-0.0008)},  {S(-0.002), S(-0.0006), S(0.001)},
+                         {S(0.0004), S(0.0015), S(-0.002)},  {S(-0.001), S(0.0008), S(0.0003)}};
+  for (int i = 0; i < 8; ++i) {
+    const S t = S(0.01) * static_cast<S>(i + 1);  // s, 100 Hz camera
+    const auto n = static_cast<std::size_t>(i);
+    belief::Observation<S> obs;
+    obs.t_s = t;
+    obs.position_m = Vec3<S>(S(3) - S(6) * t + noise[n][0], S(0.4) - S(0.5) * t + noise[n][1],
+                             S(1.2) + S(4) * t - S(4.905) * t * t + noise[n][2]);
+    obs.valid = true;
+    r.integer("belief.update_status", static_cast<long>(st.tracker.update(obs)));
+  }
+  r.integer("belief.track_state", static_cast<long>(st.tracker.state()));
+  r.matrix("belief.x", st.tracker.data.x);
+  r.matrix("belief.P", st.tracker.data.P);
+  const auto status = belief::predict_belief(st.tracker.model, st.tracker.data, st.tracker.data.t_s, S(0.02), st.belief);
+  r.integer("belief.predict_status", static_cast<long>(status));
+  r.matrix("belief.final_mean", st.belief[kBeliefHorizon].mean);
+  r.matrix("belief.final_covariance", st.belief[kBeliefHorizon].covariance);
+  belief::KlStatus kl_status = belief::KlStatus::ok;
+  const S kl = belief::kl_divergence(st.belief[5], st.belief[kBeliefHorizon], kl_status);
+  r.integer("belief.kl_status", static_cast<long>(kl_status));
+  r.value("belief.kl", 0, kl);
+}
+
+// Section "ddp_lq": the generic control-limited DDP solver on a planar double integrator (dt 0.1 s,
+// |u| <= 1, so the box is active at the start), from a fixed initial state.
+template <typename S>
+void run_ddp_lq_section(Report& r, ProgramState<S>& st) noexcept {
+  auto& p = st.lq;
+  const S dt = S(0.1);
+  for (int t = 0; t < kLqHorizon; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    p.A[i].setIdentity();
+    p.A[i](0, 2) = dt;
+    p.A[i](1, 3) = dt;
+    p.B[i].setZero();
+    p.B[i](0, 0) = S(0.5) * dt * dt;
+    p.B[i](1, 1) = S(0.5) * dt * dt;
+    p.B[i](2, 0) = dt;
+    p.B[i](3, 1) = dt;
+    p.c[i].setZero();
+    p.Q[i] = Vec<S, 4>(S(1), S(1), S(0.1), S(0.1)).asDiagonal();
+    p.R[i] = S(0.05) * Mat<S, 2, 2>::Identity();
+    p.S_ux[i].setZero();
+    p.q[i].setZero();
+    p.r[i].setZero();
+    p.u_lower[i].setConstant(S(-1));
+    p.u_upper[i].setConstant(S(1));
+  }
+  p.Q[kLqHorizon] = S(20) * Mat<S, 4, 4>::Identity();
+  p.q[kLqHorizon].setZero();
+  auto& solver = st.lq_solver;
+  ddp::cold_start(solver.solution, Vec<S, 2>::Zero());
+  const auto status = solver.solve(p, Vec<S, 4>(S(1), S(-0.5), S(0), S(0.3)));
+  const auto& sol = solver.solution;
+  r.integer("ddp_lq.status", static_cast<long>(status));
+  r.integer("ddp_lq.iterations", sol.iterations);
+  r.value("ddp_lq.cost", 0, sol.cost);
+  r.matrix("ddp_lq.u_bar0", sol.u_bar[0]);
+  r.matrix("ddp_lq.u_bar_last", sol.u_bar[kLqHorizon - 1]);
+  r.matrix("ddp_lq.K0", sol.K[0]);
+  r.matrix("ddp_lq.x_bar_T", sol.x_bar[kLqHorizon]);
+  r.matrix("ddp_lq.V_xx0", sol.V_xx[0]);
+}
+
 // Runs every section; returns 0 (a failing firmware status is printed and compared, not fatal here).
 template <typename S>
-int run_program(Report& r) noexcept {
+int run_program(Report& r, ProgramState<S>& st) noexcept {
   run_eigen_section<S>(r);
   run_libm_section<S>(r);
+  run_belief_section<S>(r, st);
+  run_ddp_lq_section<S>(r, st);
   r.integer("end.lines", r.lines() + 1);
   return 0;
 }
