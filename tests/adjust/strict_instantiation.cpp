@@ -23,7 +23,9 @@ template ShiftReport<float> detect_shift<float, 50>(BeliefSpan<float, 50>, Belie
       SensitivityWorkspace<S, NX, NU, T>&, Adjustment<S, NX, NU, T>&) noexcept;                               \
   template AdjustStatus commit_adjustment<S, NX, NU, T>(Nominal<S, NX, NU, T>&, MutableBeliefArg<S, T>,       \
                                                         BeliefArg<S, T>, const Adjustment<S, NX, NU, T>&) noexcept; \
-  template bool nominal_finite<S, NX, NU, T>(const Nominal<S, NX, NU, T>&) noexcept;
+  template bool nominal_finite<S, NX, NU, T>(const Nominal<S, NX, NU, T>&) noexcept;                          \
+  template RetimeReport<S> retime_plan<S, NX, NU, T>(const Nominal<S, NX, NU, T>&, S, S, RetimeMode,            \
+                                                     const Vec<S, NX>&, Nominal<S, NX, NU, T>&) noexcept;
 
 RETRO_ADJUST_INSTANTIATE(double, 13, 7, 100)
 RETRO_ADJUST_INSTANTIATE(double, 14, 7, 100)

@@ -420,3 +420,104 @@ TEST(AdjustHotPath, AllocationFreeAndBitIdentical) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------------------
+// Re-timing. A single integrator x' = x + dt u (the paper form's joint part) with velocity controls.
+namespace {
+using Nom3 = Nominal<double, 3, 3, kT>;
+
+std::unique_ptr<Nom3> integrator_plan(double dt, bool constant) {
+  auto n = std::make_unique<Nom3>();
+  n->t0_s = 0.4;
+  n->dt_s = dt;
+  n->x_bar[0] = Eigen::Vector3d(0.1, -0.2, 0.3);
+  for (int t = 0; t < kT; ++t) {
+    n->u_bar[t] = constant ? Eigen::Vector3d(0.5, -0.25, 1.0)
+                           : Eigen::Vector3d(std::sin(0.2 * t), std::cos(0.15 * t), 0.5 + 0.02 * t);
+    n->x_bar[t + 1] = n->x_bar[t] + dt * n->u_bar[t];
+    n->f_x[t].setIdentity();
+    n->f_u[t] = dt * Eigen::Matrix3d::Identity();
+    n->K[t] = -Eigen::Matrix3d::Identity();
+    n->Q_uu[t] = 2.0 * dt * Eigen::Matrix3d::Identity();
+    n->l_uu[t] = dt * Eigen::Matrix3d::Identity();
+    n->u_free[t].setOnes();
+  }
+  for (int t = 0; t <= kT; ++t) {
+    n->task_point[t] = n->x_bar[t];
+    n->task_jacobian[t].setIdentity();
+    n->target_weight[t] = (t == kT ? 10.0 : 0.0) * Eigen::Matrix3d::Identity();
+  }
+  return n;
+}
+
+Eigen::Vector3d integrate_end(const Nom3& n) {
+  Eigen::Vector3d x = n.x_bar[0];
+  for (int t = 0; t < kT; ++t) x += n.dt_s * n.u_bar[t];
+  return x;
+}
+}  // namespace
+
+TEST(AdjustRetime, IdentityWhenTheInterceptTimeDoesNotMove) {
+  auto in = integrator_plan(0.02, false);
+  auto out = std::make_unique<Nom3>();
+  const auto rep = retime_plan(*in, in->t0_s, in->t0_s + kT * in->dt_s, RetimeMode::preserve_path,
+                               Eigen::Vector3d::Zero().eval(), *out);
+  ASSERT_EQ(rep.status, AdjustStatus::ok);
+  EXPECT_NEAR(rep.sigma, 1.0, 1e-12);
+  EXPECT_NEAR(out->dt_s, in->dt_s, 1e-15);
+  for (int t = 0; t <= kT; ++t) EXPECT_LT((out->x_bar[t] - in->x_bar[t]).norm(), 1e-12);
+  for (int t = 0; t < kT; ++t) {
+    EXPECT_LT((out->u_bar[t] - in->u_bar[t]).norm(), 1e-12);
+    EXPECT_LT((out->f_u[t] - in->f_u[t]).norm(), 1e-12);
+  }
+  EXPECT_EQ(out->linearisation_revision, in->linearisation_revision + 1u);
+}
+
+TEST(AdjustRetime, PreservesThePathOnTheNewTimeGrid) {
+  for (bool constant : {true, false}) {
+    for (double delay_s : {0.15, -0.1}) {  // intercept later (stretch) and earlier (compress)
+      auto in = integrator_plan(0.02, constant);
+      auto out = std::make_unique<Nom3>();
+      const double now = in->t0_s + 5 * in->dt_s;
+      const double old_end = in->t0_s + kT * in->dt_s;
+      const auto rep = retime_plan(*in, now, old_end + delay_s, RetimeMode::preserve_path,
+                                   Eigen::Vector3d::Zero().eval(), *out);
+      ASSERT_EQ(rep.status, AdjustStatus::ok);
+      EXPECT_NEAR(rep.dt_s, (old_end + delay_s - now) / kT, 1e-15);
+      EXPECT_NEAR(rep.sigma, (old_end - now) / (old_end + delay_s - now), 1e-14);
+      EXPECT_NEAR(out->t0_s, now, 1e-15);
+      EXPECT_LT((out->x_bar[0] - in->x_bar[5]).norm(), 1e-12);   // starts where the plan is now
+      EXPECT_LT((out->x_bar[kT] - in->x_bar[kT]).norm(), 1e-12);  // ends at the same catch pose
+      // Executing the new controls on the new grid reaches the same end point (exact for constant
+      // controls; within the resampling error otherwise).
+      const Eigen::Vector3d end = integrate_end(*out);
+      EXPECT_LT((end - in->x_bar[kT]).norm(), constant ? 1e-12 : 2e-3) << "delay " << delay_s;
+      // the linearisation follows dt: f_u = dt' I
+      EXPECT_LT((out->f_u[3] - rep.dt_s * Eigen::Matrix3d::Identity()).norm(), 1e-14);
+    }
+  }
+}
+
+TEST(AdjustRetime, PreserveControlsAndBadInput) {
+  auto in = integrator_plan(0.02, true);
+  auto out = std::make_unique<Nom3>();
+  const double old_end = in->t0_s + kT * in->dt_s;
+  auto rep = retime_plan(*in, in->t0_s, old_end + 0.2, RetimeMode::preserve_controls,
+                         Eigen::Vector3d::Zero().eval(), *out);
+  ASSERT_EQ(rep.status, AdjustStatus::ok);
+  for (int t = 0; t < kT; ++t) EXPECT_LT((out->u_bar[t] - in->u_bar[t]).norm(), 1e-15);
+  const Nom3 before = *out;
+  const Eigen::Vector3d mask = Eigen::Vector3d::Zero();
+  EXPECT_EQ(retime_plan(*in, in->t0_s + 0.1, in->t0_s + 0.1, RetimeMode::preserve_path, mask, *out).status,
+            AdjustStatus::invalid_input);
+  EXPECT_EQ(retime_plan(*in, old_end, old_end + 1.0, RetimeMode::preserve_path, mask, *out).status,
+            AdjustStatus::invalid_input);
+  EXPECT_EQ(retime_plan(*in, std::nan(""), old_end, RetimeMode::preserve_path, mask, *out).status,
+            AdjustStatus::invalid_input);
+  EXPECT_EQ(retime_plan(*out, out->t0_s, old_end, RetimeMode::preserve_path, mask, *out).status,
+            AdjustStatus::aliasing);
+  for (int t = 0; t < kT; ++t) EXPECT_EQ(out->u_bar[t], before.u_bar[t]);
+  EXPECT_EQ(out->dt_s, before.dt_s);
+  RETRO_EXPECT_NO_ALLOCATION(
+      (void)retime_plan(*in, in->t0_s + 0.05, old_end - 0.05, RetimeMode::preserve_path, mask, *out));
+}

@@ -7,4 +7,5 @@
 #include "retro/adjust/commit.hpp"
 #include "retro/adjust/nominal.hpp"
 #include "retro/adjust/paper_form.hpp"
+#include "retro/adjust/retime.hpp"
 #include "retro/adjust/sensitivity_form.hpp"
