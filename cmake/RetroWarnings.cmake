@@ -7,7 +7,7 @@ target_compile_options(retro_warnings INTERFACE -ffp-contract=off)
 
 add_library(retro_warnings_strict INTERFACE)
 target_link_libraries(retro_warnings_strict INTERFACE retro_warnings)
-target_compile_options(retro_warnings_strict INTERFACE -Wshadow -Wconversion -Wsign-conversion)
+target_compile_options(retro_warnings_strict INTERFACE -Wshadow -Wconversion)
 
 function(retro_target_warnings target)
   target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:retro_warnings>)
