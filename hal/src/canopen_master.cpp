@@ -428,6 +428,16 @@ void CanopenMaster::cycle_input(Nanoseconds now) noexcept {
   if (overload) trip(TripReason::receive_overload, -1);
   run_startup(now);
   check_safety(now);
+  // Axes not yet driven start their limiter from what read() reports now, so that a controller whose
+  // first command equals the measured position passes through unshaped.
+  for (int i = 0; i < kArmJoints; ++i) {
+    AxisRuntime& r = run_[static_cast<std::size_t>(i)];
+    const AxisStatus& a = axes_[static_cast<std::size_t>(i)];
+    if (!r.has_command || a.power != ds::PowerState::operation_enabled || target_ != ds::Target::operation_enabled)
+      r.limiter.reset(mode_ == ControlMode::position
+                          ? config_.axes[static_cast<std::size_t>(i)].units.position_to_si(a.position_inc)
+                          : 0.0);
+  }
   last_input_ = now;
 }
 

@@ -19,8 +19,9 @@ struct Rig {
   hal::CanopenMaster master;
   sim::SimDriveSet drives;
   hal::Nanoseconds t = kPeriod;
-  explicit Rig(bool fd = false)
-      : master(bus.endpoint(0), test::test_master_config(fd)), drives(bus.endpoint(1), test::test_drive_configs()) {}
+  explicit Rig(bool fd = false, sim::JointPlant* plant = nullptr)
+      : master(bus.endpoint(0), test::test_master_config(fd)),
+        drives(bus.endpoint(1), test::test_drive_configs(), plant) {}
   void step() {
     master.cycle_input(t);
     master.cycle_output(t);
@@ -305,3 +306,54 @@ TEST(CanopenMaster, CyclesAllocateNothingAndRepeatBitIdentically) {
   run(false, b);
   EXPECT_EQ(a, b);
 }
+
+#ifdef RETRO_SIM_DRIVES_HAVE_PLANT
+#include "retro/sim/drives/plant_joints.hpp"
+
+// Hardware-in-the-loop style: the drives are backed by the CVODE arm plant. The same position
+// trajectory sent over CAN and straight into a second plant gives the same motion, up to the encoder
+// and target quantisation.
+TEST(CanopenMasterHil, PositionTrajectoryOverCanMatchesTheDirectPlant) {
+  const hal::JointVector q0 = (hal::JointVector() << 0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8).finished();
+  sim::Plant plant;
+  ASSERT_EQ(plant.reset(q0, hal::JointVector::Zero(), plant.gravity_torque(q0)), sim::PlantStatus::ok);
+  sim::PlantJoints joints(plant);
+  Rig r(false, &joints);
+  ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
+  hal::ArmCommand c{};
+  c.mode = hal::ControlMode::position;
+  hal::JointState js{};
+  r.master.cycle_input(r.t);
+  ASSERT_EQ(r.master.read(js), hal::Status::ok);
+  // The direct plant starts where the CAN plant stands now, in position mode.
+  const sim::PlantState s0 = plant.state();
+  sim::Plant direct;
+  ASSERT_EQ(direct.reset(s0.q, s0.qd, s0.tau_act, s0.time_s), sim::PlantStatus::ok);
+  ASSERT_EQ(direct.set_drive_mode(sim::DriveMode::position), sim::PlantStatus::ok);
+  double max_diff = 0;
+  const hal::JointVector start = js.q;
+  for (int k = 1; k <= 500; ++k) {
+    for (int i = 0; i < 7; ++i) c.value[i] = start[i] + 0.05 * (1.0 - std::cos(4e-3 * k));
+    (void)r.master.write(c);
+    r.master.cycle_output(r.t);
+    r.drives.poll(r.t);
+    r.t += kPeriod;
+    r.master.cycle_input(r.t);
+    ASSERT_EQ(direct.set_command(c.value), sim::PlantStatus::ok);
+    ASSERT_EQ(direct.advance_to(direct.time_s() + 1e-3), sim::PlantStatus::ok);
+    max_diff = std::max(max_diff, (plant.state().q - direct.state().q).cwiseAbs().maxCoeff());
+  }
+  ASSERT_EQ(joints.status(), sim::PlantStatus::ok);
+  EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
+  EXPECT_EQ(joints.mode(), sim::DriveMode::position);
+  // Differences: the direct plant's reset (its drive loop starts afresh, decaying within ~0.1 s) and
+  // the target quantum (1.2e-7 rad at joints 1-4) through the drive loop.
+  const double final_diff = (plant.state().q - direct.state().q).cwiseAbs().maxCoeff();
+  std::printf("[ info ] CAN vs direct plant, 0.5 s CSP trajectory: max |dq| = %.3g rad, final %.3g rad\n", max_diff,
+              final_diff);
+  EXPECT_LT(max_diff, 5e-5);
+  EXPECT_LT(final_diff, 16 * test::test_axis(0).units.rad_per_increment());
+  EXPECT_EQ(r.master.counters().limited_commands, 0u);  // a smooth trajectory passes the limiter unshaped
+  EXPECT_GT((plant.state().q - s0.q).cwiseAbs().maxCoeff(), 0.01);  // it really moved
+}
+#endif

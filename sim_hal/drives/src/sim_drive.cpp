@@ -380,6 +380,10 @@ std::size_t SimDriveSet::poll(hal::Nanoseconds now) noexcept {
         const double dt = last_sync_ != 0 ? hal::to_seconds(now - last_sync_) : 0.0;
         last_sync_ = now;
         plant_->step(demand, dt > 0 ? dt : 1e-3, meas_);
+        if (!plant_->healthy() && !plant_failed_) {
+          plant_failed_ = true;
+          for (SimDrive& d : drives_) d.inject_fault(0x6000, tx_.data(), tx_.size(), tx_count_);
+        }
         for (std::size_t i = 0; i < hal::kArmJoints; ++i) drives_[i].after_sync(meas_[i], tx_.data(), tx_.size(), tx_count_);
       }
       if (tx_count_ > tx_.size() - 32) send_pending();

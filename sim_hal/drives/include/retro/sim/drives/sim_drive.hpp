@@ -37,6 +37,8 @@ class JointPlant {
   // Advance all joints by dt_s under the demands; fill the measurements.
   virtual void step(const std::array<JointDemand, hal::kArmJoints>& demand, double dt_s,
                     std::array<JointMeasurement, hal::kArmJoints>& out) noexcept = 0;
+  // False after a failure (e.g. the integrator gave up): every drive then faults with EMCY 0x6000.
+  [[nodiscard]] virtual bool healthy() const noexcept { return true; }
 };
 
 // Independent joints: CSP tracks the target ideally (velocity and torque follow from the motion),
@@ -169,6 +171,7 @@ class SimDriveSet {
   std::array<hal::CanFrame, 128> rx_{};
   hal::Nanoseconds last_sync_ = 0;
   std::array<JointMeasurement, hal::kArmJoints> meas_{};
+  bool plant_failed_ = false;
 
  public:
   // Fault injection helpers that transmit immediately.
