@@ -67,6 +67,9 @@ std::string validate_config(const PlantConfig& c) {
     return "integrator.absolute_tolerance_velocity must be > 0";
   if (c.integrator.max_steps_per_call < 1) return "integrator.max_steps_per_call must be >= 1";
   if (!nonneg(c.integrator.max_step_s)) return "integrator.max_step_s must be >= 0";
+  if (!positive(c.integrator.newton_matrix_max_delta_gamma))
+    return "integrator.newton_matrix_max_delta_gamma must be > 0";
+  if (c.integrator.newton_matrix_frequency < 1) return "integrator.newton_matrix_frequency must be >= 1";
   if (!positive(c.events.catch_radius_m)) return "events.catch_radius_m must be > 0";
   if (!nonneg(c.events.catch_max_relative_speed_mps)) return "events.catch_max_relative_speed_mps must be >= 0";
   if (!finite3(c.events.catch_offset_m)) return "events.catch_offset_m must be finite";
@@ -385,6 +388,10 @@ struct Plant::Impl {
       return fail_setup("CVodeSetJacFn failed");
     if (CVodeSetMaxNumSteps(cvode, ic.max_steps_per_call) != CV_SUCCESS)
       return fail_setup("CVodeSetMaxNumSteps failed");
+    if (CVodeSetDeltaGammaMaxLSetup(cvode, ic.newton_matrix_max_delta_gamma) != CV_SUCCESS)
+      return fail_setup("CVodeSetDeltaGammaMaxLSetup failed");
+    if (CVodeSetLSetupFrequency(cvode, ic.newton_matrix_frequency) != CV_SUCCESS)
+      return fail_setup("CVodeSetLSetupFrequency failed");
     if (ic.max_step_s > 0.0 && CVodeSetMaxStep(cvode, ic.max_step_s) != CV_SUCCESS)
       return fail_setup("CVodeSetMaxStep failed");
     if (CVodeRootInit(cvode, root_count, &Impl::roots) != CV_SUCCESS) return fail_setup("CVodeRootInit failed");
@@ -518,8 +525,13 @@ struct Plant::Impl {
     state.tau_act = tau_at(t);
     state.tau_demand = demand;
     state.ball_phase = phase;
-    Eigen::Vector3d tp, tv;
-    arm.tcp(state.q, state.qd, tp, tv);
+    Eigen::Vector3d tp, tv = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d tr;
+    if (phase == BallPhase::caught) {
+      arm.tcp(state.q, state.qd, tp, tv);
+    } else {
+      arm.tcp_pose(state.q, tp, tr);
+    }
     state.tcp_position_m = tp;
     switch (phase) {
       case BallPhase::none:
@@ -543,7 +555,6 @@ struct Plant::Impl {
         break;
       }
     }
-    accumulate_stats();
   }
 };
 
@@ -754,7 +765,10 @@ double Plant::time_s() const noexcept { return impl_->t; }
 DriveMode Plant::drive_mode() const noexcept { return impl_->mode; }
 const PlantState& Plant::state() const noexcept { return impl_->state; }
 const std::vector<PlantEvent>& Plant::events() const noexcept { return impl_->events; }
-const PlantStats& Plant::stats() const noexcept { return impl_->stats; }
+const PlantStats& Plant::stats() const noexcept {
+  impl_->accumulate_stats();
+  return impl_->stats;
+}
 const std::string& Plant::message() const noexcept { return impl_->message; }
 int Plant::link_sphere_count() const noexcept { return impl_->sphere_count; }
 

@@ -281,6 +281,7 @@ TEST(SimArmPlant, AnalyticJacobianAgreesWithDifferenceQuotient) {
     cfg.integrator.jacobian = kind;
     cfg.integrator.relative_tolerance = 1e-9;
     cfg.integrator.absolute_tolerance = 1e-11;
+    cfg.integrator.absolute_tolerance_velocity = 1e-9;
     Plant plant(cfg);
     JointVector q0 = ready();
     q0(1) = 0.2;

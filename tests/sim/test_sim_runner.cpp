@@ -40,7 +40,9 @@ class HoldTask final : public hal::PeriodicTask {
       hal::ArmCommand c;
       c.mode = hal::ControlMode::torque;
       c.stamp = now;
-      c.value = runner_.plant().gravity_torque(js.q) + 200.0 * (q_ref_ - js.q) - 20.0 * js.qd;
+      const JointVector kp = (JointVector() << 300, 300, 300, 300, 100, 50, 20).finished();
+      const JointVector kd = (JointVector() << 30, 30, 30, 30, 10, 5, 2).finished();
+      c.value = runner_.plant().gravity_torque(js.q) + kp.cwiseProduct(q_ref_ - js.q) - kd.cwiseProduct(js.qd);
       last_write = arm.write(c);
     }
     hal::BallObservation buf[16];
@@ -292,6 +294,9 @@ TEST(SimThrows, GeneratedThrowsReachTheirAimPointInTheCvodePlant) {
   retro::sim::SimRandom rng(42);
   retro::sim::PlantConfig pc;
   pc.events.floor_height_m = -10.0;
+  pc.integrator.relative_tolerance = 1e-9;  // a test of the generator, not of the integrator
+  pc.integrator.absolute_tolerance = 1e-11;
+  pc.integrator.absolute_tolerance_velocity = 1e-9;
   for (int i = 0; i < 5; ++i) {
     const BallThrow t = retro::sim::sample_throw(d, pc.ball, rng);
     EXPECT_TRUE((t.position_m.array() >= d.release_min_m.array()).all());
@@ -307,7 +312,7 @@ TEST(SimThrows, GeneratedThrowsReachTheirAimPointInTheCvodePlant) {
     ASSERT_EQ(plant.reset(q_away, JointVector::Zero(), JointVector::Zero()), retro::sim::PlantStatus::ok);
     ASSERT_EQ(plant.set_throw(t), retro::sim::PlantStatus::ok);
     ASSERT_EQ(plant.advance_to(t.release_time_s + t.flight_time_s), retro::sim::PlantStatus::ok);
-    EXPECT_LT((plant.state().ball_position_m - t.target_m).norm(), 1e-3) << "throw " << i;
+    EXPECT_LT((plant.state().ball_position_m - t.target_m).norm(), 1e-5) << "throw " << i;
   }
 }
 

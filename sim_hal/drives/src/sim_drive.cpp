@@ -315,6 +315,7 @@ void SimDrive::after_sync(const JointMeasurement& m, CanFrame* out, std::size_t 
     CanFrame f{};
     const bool fd = p.map.bytes() > hal::kCanMaxData;
     if (co::pack_pdo(p.map, p.cob_id & 0x7FFu, values, fd, f) != co::CodecStatus::ok) continue;
+    if (fd) f.flags |= hal::can_flag::brs;
     if (bad_length_ && k == 0 && f.len > 0) --f.len;
     push(f, out, capacity, count);
   }

@@ -51,14 +51,20 @@ enum class JacobianKind : std::uint8_t {
 };
 
 struct IntegratorConfig {
-  double relative_tolerance = 1e-6;
-  double absolute_tolerance = 1e-8;           // on positions: q (rad) and ball position (m)
-  double absolute_tolerance_velocity = 1e-6;  // on velocities: qd (rad/s) and ball velocity (m/s)
+  // Defaults chosen with tests/bench/sim (docs/plant.md): about 1 CVODE step per 1 ms control period
+  // with sensor noise in the loop; vs a 1e-11 reference over 1 s: q within ~1e-6 rad, ball within ~4e-5 m.
+  double relative_tolerance = 1e-5;
+  double absolute_tolerance = 1e-7;           // on positions: q (rad) and ball position (m)
+  double absolute_tolerance_velocity = 1e-5;  // on velocities: qd (rad/s) and ball velocity (m/s)
   long max_steps_per_call = 20000;   // CVODE mxstep between two stop times
   // Largest internal step, s (0: no limit). Root finding only sees sign changes between steps, so this
   // bounds what an event can hide: a ball crossing the 2 x 0.04 m catch sphere at up to 80 m/s.
   double max_step_s = 0.001;
   JacobianKind jacobian = JacobianKind::difference_quotient;
+  // Newton iteration matrix I - gamma J: refactor when gamma changed by more than this fraction, and at
+  // least every newton_matrix_frequency steps (CVODE defaults: 0.3 and 20).
+  double newton_matrix_max_delta_gamma = 0.3;
+  long newton_matrix_frequency = 20;
 };
 
 // Geometry of the events found by CVODE root finding (docs/plant.md, "Events").
