@@ -5,7 +5,7 @@ find_package(orocos_kdl REQUIRED CONFIG)
 find_package(nlohmann_json 3.10 REQUIRED)
 
 retro_add_test(test_model
-  SOURCES test_model_kdl.cpp test_model_properties.cpp
+  SOURCES test_model_kdl.cpp test_model_properties.cpp model_strict_instantiation.cpp
   LIBS ${orocos_kdl_LIBRARIES} nlohmann_json::nlohmann_json
   LABELS model)
 target_include_directories(test_model SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
@@ -13,3 +13,6 @@ if(TARGET retro)
   add_dependencies(test_model retro)
   target_compile_definitions(test_model PRIVATE RETRO_TOOL_PATH="$<TARGET_FILE:retro>")
 endif()
+# The firmware flags on the one TU that instantiates the whole model (see model_strict_instantiation.cpp).
+set_source_files_properties(model_strict_instantiation.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-exceptions;-fno-rtti;-Wshadow;-Wconversion;-Wsign-conversion")

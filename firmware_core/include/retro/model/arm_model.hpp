@@ -17,6 +17,7 @@
 // automatic differentiation. Everything here is fixed-size; nothing allocates.
 #include <array>
 #include <cstdint>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -33,6 +34,11 @@ inline constexpr int kLinkSpheres = 16;  // collision spheres (see panda.hpp for
 
 template <typename S>
 using JointVec = Vec<S, kJoints>;
+
+// Input parameters are written `const In<JointVec<S>>&`: the same type as `const JointVec<S>&`, but the
+// scalar is deduced from the model alone, so that Eigen expressions (q + dt * qd) can be passed directly.
+template <typename T>
+using In = std::type_identity_t<T>;
 
 // Status of the model algorithms. Every algorithm checks its inputs (finite) and, on failure, writes the
 // documented safe output (zeros, or the identity pose) and returns the status; it never produces NaN.

@@ -24,8 +24,8 @@ namespace retro::model {
 // d tau / d q and d tau / d qd of rnea(q, qd, qdd) (N m / rad, N m s / rad), gravity included.
 // Failure: non-finite q, qd or qdd -> non_finite_input, both outputs 0.
 template <typename S>
-inline ModelStatus rnea_derivatives(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                    const JointVec<S>& qd, const JointVec<S>& qdd, Mat<S, kJoints, kJoints>& dtau_dq,
+inline ModelStatus rnea_derivatives(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                    const In<JointVec<S>>& qd, const In<JointVec<S>>& qdd, Mat<S, kJoints, kJoints>& dtau_dq,
                                     Mat<S, kJoints, kJoints>& dtau_dqd) noexcept {
   static_assert(std::is_floating_point_v<S>, "derivatives need a floating-point model scalar");
   if (!all_finite(q) || !all_finite(qd) || !all_finite(qdd)) {
@@ -55,8 +55,8 @@ inline ModelStatus rnea_derivatives(const ArmModel<S>& model, ArmData<S>& data, 
 // Failure: non-finite input -> non_finite_input, all three outputs 0. not_positive_definite (cannot
 // happen for a physical model) -> all three 0.
 template <typename S>
-inline ModelStatus aba_derivatives(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                   const JointVec<S>& qd, const JointVec<S>& tau, Mat<S, kJoints, kJoints>& dqdd_dq,
+inline ModelStatus aba_derivatives(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                   const In<JointVec<S>>& qd, const In<JointVec<S>>& tau, Mat<S, kJoints, kJoints>& dqdd_dq,
                                    Mat<S, kJoints, kJoints>& dqdd_dqd, Mat<S, kJoints, kJoints>& dqdd_dtau) noexcept {
   static_assert(std::is_floating_point_v<S>, "derivatives need a floating-point model scalar");
   auto fail = [&](ModelStatus st) {

@@ -90,8 +90,8 @@ inline void rnea_kernel(const ArmModel<MS>& model, RneaScratch<S, MS>& w, const 
 // Inverse dynamics: tau = M qdd + C qd + g (N m), no friction.
 // Failure: non-finite q, qd or qdd -> non_finite_input, tau = 0.
 template <typename S>
-inline ModelStatus rnea(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q, const JointVec<S>& qd,
-                        const JointVec<S>& qdd, JointVec<S>& tau) noexcept {
+inline ModelStatus rnea(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q, const In<JointVec<S>>& qd,
+                        const In<JointVec<S>>& qdd, JointVec<S>& tau) noexcept {
   if (!all_finite(q) || !all_finite(qd) || !all_finite(qdd)) {
     tau.setZero();
     return ModelStatus::non_finite_input;
@@ -103,7 +103,7 @@ inline ModelStatus rnea(const ArmModel<S>& model, ArmData<S>& data, const JointV
 // Gravity torque g(q) (N m): the joint torque that holds the arm still at q.
 // Failure: non-finite q -> non_finite_input, g = 0.
 template <typename S>
-inline ModelStatus gravity_torque(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus gravity_torque(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                                   JointVec<S>& g) noexcept {
   if (!all_finite(q)) {
     g.setZero();
@@ -115,8 +115,8 @@ inline ModelStatus gravity_torque(const ArmModel<S>& model, ArmData<S>& data, co
 
 // Coriolis and centrifugal torque C(q, qd) qd (N m). Failure: non-finite q or qd -> non_finite_input, c = 0.
 template <typename S>
-inline ModelStatus coriolis_torque(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                   const JointVec<S>& qd, JointVec<S>& c) noexcept {
+inline ModelStatus coriolis_torque(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                   const In<JointVec<S>>& qd, JointVec<S>& c) noexcept {
   if (!all_finite(q) || !all_finite(qd)) {
     c.setZero();
     return ModelStatus::non_finite_input;
@@ -128,7 +128,7 @@ inline ModelStatus coriolis_torque(const ArmModel<S>& model, ArmData<S>& data, c
 // Joint-space mass matrix M(q) (kg m^2), full symmetric matrix; also copied to data.mass_matrix.
 // Failure: non-finite q -> non_finite_input, M = identity.
 template <typename S>
-inline ModelStatus crba(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus crba(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                         Mat<S, kJoints, kJoints>& mass) noexcept {
   if (!all_finite(q)) {
     mass.setIdentity();
@@ -235,7 +235,7 @@ inline void cholesky_solve_in_place(const Mat<S, N, N>& l, Mat<S, N, NC>& b) noe
 // Failure: non-finite q -> non_finite_input (L = identity); not_positive_definite cannot happen for a
 // physical model but is reported (L = identity).
 template <typename S>
-inline ModelStatus mass_matrix_cholesky(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus mass_matrix_cholesky(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                                         Mat<S, kJoints, kJoints>& l) noexcept {
   const ModelStatus st = crba(model, data, q, data.mass_matrix);
   if (st != ModelStatus::ok) {
@@ -251,8 +251,8 @@ inline ModelStatus mass_matrix_cholesky(const ArmModel<S>& model, ArmData<S>& da
 // Forward dynamics by solving M qdd = tau - C qd - g (cross-check of aba; slower). No friction.
 // Failure: non-finite input -> non_finite_input, qdd = 0; not_positive_definite -> qdd = 0.
 template <typename S>
-inline ModelStatus forward_dynamics_crba(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                         const JointVec<S>& qd, const JointVec<S>& tau, JointVec<S>& qdd) noexcept {
+inline ModelStatus forward_dynamics_crba(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                         const In<JointVec<S>>& qd, const In<JointVec<S>>& tau, JointVec<S>& qdd) noexcept {
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) {
     qdd.setZero();
     return ModelStatus::non_finite_input;
@@ -273,8 +273,8 @@ inline ModelStatus forward_dynamics_crba(const ArmModel<S>& model, ArmData<S>& d
 // Forward dynamics by the articulated body algorithm: qdd such that rnea(q, qd, qdd) = tau. No friction.
 // Failure: non-finite q, qd or tau -> non_finite_input, qdd = 0.
 template <typename S>
-inline ModelStatus aba(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q, const JointVec<S>& qd,
-                       const JointVec<S>& tau, JointVec<S>& qdd) noexcept {
+inline ModelStatus aba(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q, const In<JointVec<S>>& qd,
+                       const In<JointVec<S>>& tau, JointVec<S>& qdd) noexcept {
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) {
     qdd.setZero();
     return ModelStatus::non_finite_input;
@@ -364,8 +364,8 @@ inline ModelStatus aba(const ArmModel<S>& model, ArmData<S>& data, const JointVe
 
 // Kinetic energy 0.5 qd^T M(q) qd (J). Failure: non-finite input -> non_finite_input, energy 0.
 template <typename S>
-inline ModelStatus kinetic_energy(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                  const JointVec<S>& qd, S& energy) noexcept {
+inline ModelStatus kinetic_energy(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                  const In<JointVec<S>>& qd, S& energy) noexcept {
   energy = S(0);
   if (!all_finite(qd)) return ModelStatus::non_finite_input;
   const ModelStatus st = crba(model, data, q, data.mass_matrix);
@@ -377,7 +377,7 @@ inline ModelStatus kinetic_energy(const ArmModel<S>& model, ArmData<S>& data, co
 // Potential energy -sum m_i g . c_i (J, zero at the base origin), with the composite link 7.
 // Runs forward_kinematics. Failure: non-finite q -> non_finite_input, energy 0.
 template <typename S>
-inline ModelStatus potential_energy(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus potential_energy(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                                     S& energy) noexcept {
   energy = S(0);
   const ModelStatus st = forward_kinematics(model, data, q);

@@ -33,7 +33,7 @@ inline void reset_frames(ArmData<S>& data) noexcept {
 // data.tcp_position, data.tcp_rotation, data.flange_position, data.flange_rotation.
 // Failure: non-finite q -> non_finite_input, every frame reset to the identity at the origin.
 template <typename S>
-inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q) noexcept {
+inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q) noexcept {
   if (!all_finite(q)) {
     detail::reset_frames(data);
     return ModelStatus::non_finite_input;
@@ -76,7 +76,7 @@ inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data
 // give zero columns (joint j moves frames j..9).
 // Failure: link outside 0..kFrames-1 -> bad_link_index; non-finite p_link -> non_finite_input; Jp = 0.
 template <typename S>
-inline ModelStatus point_jacobian(const ArmModel<S>& model, const ArmData<S>& data, int link, const Vec3<S>& p_link,
+inline ModelStatus point_jacobian(const ArmModel<S>& model, const ArmData<S>& data, int link, const In<Vec3<S>>& p_link,
                                   Mat<S, 3, kJoints>& jp) noexcept {
   (void)model;
   jp.setZero();
@@ -96,7 +96,7 @@ inline ModelStatus point_jacobian(const ArmModel<S>& model, const ArmData<S>& da
 // Geometric TCP Jacobian (6 x 7, linear rows first, base frame). Runs forward_kinematics(q) first.
 // Failure: non-finite q -> non_finite_input, J = 0.
 template <typename S>
-inline ModelStatus tcp_jacobian(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus tcp_jacobian(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                                 Mat<S, 6, kJoints>& j) noexcept {
   const ModelStatus st = forward_kinematics(model, data, q);
   if (st != ModelStatus::ok) {
@@ -116,7 +116,7 @@ inline ModelStatus tcp_jacobian(const ArmModel<S>& model, ArmData<S>& data, cons
 // d tcp_position / dq (3 x 7, base frame): the derivative of the TCP position with respect to q.
 // Runs forward_kinematics(q) first. Failure: non-finite q -> non_finite_input, Jp = 0.
 template <typename S>
-inline ModelStatus tcp_position_jacobian(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
+inline ModelStatus tcp_position_jacobian(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
                                          Mat<S, 3, kJoints>& jp) noexcept {
   const ModelStatus st = forward_kinematics(model, data, q);
   if (st != ModelStatus::ok) {
@@ -135,8 +135,8 @@ inline ModelStatus tcp_position_jacobian(const ArmModel<S>& model, ArmData<S>& d
 // qdd = 0, so that [a_tcp; omega_dot_tcp] = J qdd + jdot_qd. Runs forward_kinematics(q) first.
 // Failure: non-finite q or qd -> non_finite_input, jdot_qd = 0.
 template <typename S>
-inline ModelStatus tcp_jacobian_dot_times_qd(const ArmModel<S>& model, ArmData<S>& data, const JointVec<S>& q,
-                                             const JointVec<S>& qd, Vec<S, 6>& jdot_qd) noexcept {
+inline ModelStatus tcp_jacobian_dot_times_qd(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q,
+                                             const In<JointVec<S>>& qd, Vec<S, 6>& jdot_qd) noexcept {
   if (!all_finite(qd)) {
     detail::reset_frames(data);
     jdot_qd.setZero();
