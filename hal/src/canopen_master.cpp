@@ -504,7 +504,10 @@ void CanopenMaster::cycle_output(Nanoseconds now) noexcept {
       }
       const std::int64_t values[3] = {cw, static_cast<std::int8_t>(op_mode(mode_)), target};
       CanFrame f{};
-      if (co::pack_pdo(rpdo_map_, co::kCobRpdo[0] + ac.node, values, config_.fd, f) == co::CodecStatus::ok) queue(f);
+      if (co::pack_pdo(rpdo_map_, co::kCobRpdo[0] + ac.node, values, config_.fd, f) == co::CodecStatus::ok) {
+        if (config_.fd) f.flags |= can_flag::brs;  // data phase at the data bit rate
+        queue(f);
+      }
     }
     CanFrame sync{};
     (void)co::encode_sync(0, sync);

@@ -124,6 +124,21 @@ TEST(CanopenMaster, PositionModeTracksWithinQuantisationAndLimits) {
   EXPECT_EQ(r.master.write(c), hal::Status::invalid_argument);
 }
 
+TEST(CanopenMaster, CanFdLayoutCarriesEverythingInOneTpdo) {
+  Rig r(true);
+  ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position)) << to_string(r.master.trip_reason());
+  std::uint8_t buf[4];
+  std::size_t n = 0;
+  ASSERT_EQ(r.drives.drive(3).read(0x1A00, 0, buf, 4, n), 0u);
+  EXPECT_EQ(buf[0], 5);  // statusword, mode display, position, velocity, torque
+  ASSERT_EQ(r.drives.drive(3).read(0x1801, 1, buf, 4, n), 0u);
+  EXPECT_TRUE(hal::canopen::get_u32(buf) & 0x80000000u);  // TPDO2 disabled
+  const std::uint64_t before = r.bus.frames();
+  for (int k = 0; k < 100; ++k) r.step();
+  EXPECT_NEAR((r.bus.frames() - before) / 100.0, 15.7, 0.2);  // SYNC + 7 RPDO + 7 TPDO + heartbeats
+  EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
+}
+
 TEST(CanopenMaster, TorqueModeRemapsAndQuantises) {
   Rig r;
   ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
