@@ -49,9 +49,11 @@ struct VcanRig {
   sim::SimDriveSet drives;
   hal::Nanoseconds t = kPeriod;
   useconds_t pace_us = 0;  // real time between cycles, so that a slow peer (candump under TCG) keeps up
-  VcanRig() : master(master_sock, test::test_master_config()), drives(drive_sock, test::test_drive_configs()) {
+  explicit VcanRig(bool fd = false)
+      : master(master_sock, test::test_master_config(fd)), drives(drive_sock, test::test_drive_configs()) {
     hal::SocketCanConfig c{};
     c.interface = kIf;
+    c.fd = fd;
     EXPECT_EQ(master_sock.open(c), hal::CanStatus::ok);
     EXPECT_EQ(drive_sock.open(c), hal::CanStatus::ok);
   }
@@ -161,7 +163,26 @@ TEST(SocketCan, CandumpSeesWhatTheMasterSends) {
   // -r: a large socket receive buffer, so candump (slow under TCG) loses nothing.
   const pid_t dump = spawn({"candump", "-L", "-r", "8000000", kIf}, log);
   ASSERT_GT(dump, 0);
-  usleep(300'000);
+  {  // Wait until candump is really capturing: a marker frame must show up in its log.
+    hal::SocketCan marker_sock;
+    open_socket(marker_sock, false);
+    hal::CanFrame marker{};
+    marker.id = 0x7FF;
+    marker.len = 2;
+    marker.data[0] = 0xCA;
+    marker.data[1] = 0xFE;
+    bool seen = false;
+    for (int k = 0; k < 200 && !seen; ++k) {
+      std::size_t sent = 0;
+      (void)marker_sock.send(&marker, 1, sent);
+      usleep(50'000);
+      std::ifstream probe(log);
+      std::stringstream ss;
+      ss << probe.rdbuf();
+      seen = ss.str().find("7FF#CAFE") != std::string::npos;
+    }
+    ASSERT_TRUE(seen) << "candump did not start";
+  }
   std::uint64_t syncs = 0;
   {
     VcanRig r;
@@ -183,6 +204,7 @@ TEST(SocketCan, CandumpSeesWhatTheMasterSends) {
     std::string stamp, dev, frame;
     ls >> stamp >> dev >> frame;
     if (dev == kIf) frames.push_back(frame);
+    if (frame == "7FF#CAFE") frames.clear();  // keep what follows the last marker
   }
   ASSERT_GT(frames.size(), 100u);
   auto count = [&](const std::string& f) { return std::count(frames.begin(), frames.end(), f); };
@@ -279,6 +301,34 @@ void expect_trip_then_safe(VcanRig& r, hal::TripReason why) {
   }
 }
 }  // namespace
+
+TEST(SocketCan, CanFdLayoutOverVcan) {
+  REQUIRE_VCAN();
+  VcanRig r(true);
+  ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position)) << to_string(r.master.trip_reason());
+  hal::SocketCan counter;
+  open_socket(counter);
+  std::uint64_t frames = 0, fd_frames = 0;
+  double seconds = 0;
+  hal::CanFrame buf[256];
+  for (int k = 0; k < 500; ++k) {
+    r.step();
+    std::size_t n = 0;
+    (void)counter.receive(buf, 256, n);
+    for (std::size_t j = 0; j < n; ++j) {
+      ++frames;
+      const bool fd = buf[j].flags & hal::can_flag::fd;
+      fd_frames += fd;
+      seconds += fd ? hal::fd_frame_seconds(buf[j].len, 1e6, 5e6, (buf[j].flags & hal::can_flag::brs) != 0, false)
+                    : hal::classic_frame_seconds(buf[j].len, 1e6, false);
+    }
+  }
+  EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
+  EXPECT_EQ(r.master.state(), hal::ArmState::enabled);
+  EXPECT_NEAR(fd_frames / 500.0, 14.0, 0.5);  // 7 RPDO + 7 TPDO per cycle as FD frames with BRS
+  std::printf("[ info ] CAN FD layout measured on vcan0: %.2f frames/cycle, %.1f us/cycle on the wire at 1/5 Mbit/s "
+              "= %.1f %% at 1 kHz\n", frames / 500.0, seconds / 500.0 * 1e6, seconds / 500.0 * 1e3 * 100);
+}
 
 TEST(SocketCan, CansendWrongLengthPdoTrips) {
   REQUIRE_VCAN();
