@@ -30,10 +30,11 @@ const Eigen::Vector3d kG(0.0, 0.0, -9.81);
 // keep every ball observation it reads.
 class HoldTask final : public hal::PeriodicTask {
  public:
-  HoldTask(LockstepRunner& r, JointVector q_ref) : runner_(r), q_ref_(std::move(q_ref)) {}
+  HoldTask(LockstepRunner& r, JointVector q_ref, bool enable_arm = true)
+      : runner_(r), q_ref_(std::move(q_ref)), enable_arm_(enable_arm) {}
   hal::TickOutcome tick(hal::Nanoseconds now) noexcept override {
     hal::Arm& arm = runner_.arm();
-    if (arm.state() == hal::ArmState::disabled) (void)arm.enable(hal::ControlMode::torque);
+    if (enable_arm_ && arm.state() == hal::ArmState::disabled) (void)arm.enable(hal::ControlMode::torque);
     hal::JointState js;
     last_read = arm.read(js);
     if (arm.state() == hal::ArmState::enabled) {
@@ -66,6 +67,7 @@ class HoldTask final : public hal::PeriodicTask {
  private:
   LockstepRunner& runner_;
   JointVector q_ref_;
+  bool enable_arm_;
 };
 
 BallThrow lob() {
@@ -125,7 +127,7 @@ TEST(SimRunner, CameraFramesAreExactAtTheirStampAndArriveAfterTheLatency) {
   LockstepRunner runner(cfg);
   const BallThrow t = lob();
   ASSERT_EQ(runner.reset(retro::sim::panda_ready_pose(), t), "");
-  HoldTask task(runner, retro::sim::panda_ready_pose());
+  HoldTask task(runner, retro::sim::panda_ready_pose(), /*enable_arm=*/false);  // braked: cheap at 1e-11
   RunOptions o;
   o.duration_s = 0.5;
   ASSERT_TRUE(runner.run(task, o).ok());

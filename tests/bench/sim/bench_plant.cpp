@@ -24,9 +24,16 @@ double cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// A throw that passes beside the moving arm (no catch, so that runs at different tolerances stay
+// comparable), landing after about 0.95 s.
 retro::sim::BallThrow a_throw() {
+  retro::sim::ThrowDistribution d;
+  d.release_min_m = d.release_max_m = Eigen::Vector3d(3.0, 0.0, 1.3);
+  d.target_min_m = d.target_max_m = Eigen::Vector3d(0.5, -0.6, 0.45);
+  d.flight_time_min_s = d.flight_time_max_s = 0.9;
+  d.release_time_s = 0.02;
   retro::sim::SimRandom rng(3);
-  return retro::sim::sample_throw({}, retro::sim::BallConfig{}, rng);
+  return retro::sim::sample_throw(d, retro::sim::BallConfig{}, rng);
 }
 
 // Per-joint PD gains that are stable for a 1 kHz discrete loop on the Panda's light wrist joints.
@@ -135,7 +142,7 @@ void BM_PlantTorqueMode_NewtonMatrixReuse(benchmark::State& state) {
   cfg.integrator.newton_matrix_frequency = state.range(1);
   report(state, cfg, DriveMode::torque);
 }
-BENCHMARK(BM_PlantTorqueMode_NewtonMatrixReuse)->Args({30, 20})->Args({90, 20})->Args({90, 100})->Args({300, 200})
+BENCHMARK(BM_PlantTorqueMode_NewtonMatrixReuse)->Args({30, 20})->Args({90, 20})->Args({90, 100})
     ->Unit(benchmark::kMillisecond);
 
 // Argument: drive loop rate in Hz.

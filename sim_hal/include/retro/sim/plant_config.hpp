@@ -62,8 +62,9 @@ struct IntegratorConfig {
   double max_step_s = 0.001;
   JacobianKind jacobian = JacobianKind::difference_quotient;
   // Newton iteration matrix I - gamma J: refactor when gamma changed by more than this fraction, and at
-  // least every newton_matrix_frequency steps (CVODE defaults: 0.3 and 20).
-  double newton_matrix_max_delta_gamma = 0.3;
+  // least every newton_matrix_frequency steps (CVODE's defaults are 0.3 and 20; 0.9 measured faster and
+  // no less accurate here, docs/plant.md).
+  double newton_matrix_max_delta_gamma = 0.9;
   long newton_matrix_frequency = 20;
 };
 
