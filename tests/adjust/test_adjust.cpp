@@ -521,3 +521,85 @@ TEST(AdjustRetime, PreserveControlsAndBadInput) {
   RETRO_EXPECT_NO_ALLOCATION(
       (void)retime_plan(*in, in->t0_s + 0.05, old_end - 0.05, RetimeMode::preserve_path, mask, *out));
 }
+
+// ---------------------------------------------------------------------------------------------------------
+// The adapter from the DDP solver: an LQ problem solved by retro::ddp, adjusted by the sensitivity form,
+// equals the DDP re-solve for the shifted target.
+#include "retro/adjust/ddp_adapter.hpp"
+#include "retro/ddp/lq_problem.hpp"
+#include "retro/ddp/solver.hpp"
+
+namespace {
+using Lq = retro::ddp::LqProblem<double, kNX, kNU, kT>;
+
+void fill_lq(const Problem& p, const Targets& o, Lq& lq) {
+  Eigen::Matrix<double, 3, 6> c = Eigen::Matrix<double, 3, 6>::Zero();
+  c.block<3, 3>(0, 0).setIdentity();
+  for (int t = 0; t <= kT; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    lq.Q[i] = c.transpose() * p.weight(t) * c;
+    lq.q[i] = -(c.transpose() * (p.weight(t) * o[i]));
+    if (t < kT) {
+      lq.A[i] = p.A;
+      lq.B[i] = p.B;
+      lq.c[i].setZero();
+      lq.R[i] = p.r * Eigen::Matrix3d::Identity();
+      lq.S_ux[i].setZero();
+      lq.r[i].setZero();
+    }
+  }
+}
+}  // namespace
+
+TEST(AdjustDdpAdapter, SensitivityOnDdpSolutionEqualsDdpReSolve) {
+  Problem p;
+  const Targets o = ball_path(Eigen::Vector3d(0.5, -0.3, 0.4));
+  const Targets o2 = shifted(o, Eigen::Vector3d(0.04, 0.03, -0.05));
+  auto lq = std::make_unique<Lq>();
+  auto solver = std::make_unique<retro::ddp::Solver<Lq, kT>>();
+  fill_lq(p, o, *lq);
+  retro::ddp::cold_start(solver->solution, Eigen::Vector3d::Zero().eval());
+  const auto st = solver->solve(*lq, p.x0);
+  ASSERT_TRUE(retro::ddp::has_plan(st)) << retro::ddp::to_string(st);
+  auto n = std::make_unique<NominalT>();
+  Lq::Data data;
+  DdpAdapterScratch<Lq> scratch;
+  ASSERT_EQ(nominal_from_ddp(*lq, data, scratch, solver->solution, 0.0, p.dt, *n), AdjustStatus::ok);
+  for (int t = 0; t <= kT; ++t) {
+    n->task_point[t] = n->x_bar[t].head<3>();
+    n->task_jacobian[t].setZero();
+    n->task_jacobian[t].block<3, 3>(0, 0).setIdentity();
+    n->target_weight[t] = p.weight(t);
+  }
+  auto cache = std::make_unique<Cache>();
+  ASSERT_EQ(prepare_sensitivity(*n, *cache), AdjustStatus::ok);
+  auto ws = std::make_unique<SensWs>();
+  auto adj = std::make_unique<Adj>();
+  const Beliefs prior = beliefs_from(o, 0.05), post = beliefs_from(o2, 0.05);
+  ASSERT_EQ(sensitivity_adjust(*n, *cache, prior, post, *ws, *adj), AdjustStatus::ok);
+  const std::array<Eigen::Vector3d, kT> u_old = solver->solution.u_bar;
+  fill_lq(p, o2, *lq);
+  const auto st2 = solver->solve(*lq, p.x0);  // warm: the previous plan is the initial guess
+  ASSERT_TRUE(retro::ddp::has_plan(st2));
+  double err = 0, size = 0;
+  for (int t = 0; t < kT; ++t) {
+    err = std::max(err, (u_old[t] + adj->delta_u[t] - solver->solution.u_bar[t]).cwiseAbs().maxCoeff());
+    size = std::max(size, (solver->solution.u_bar[t] - u_old[t]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(size, 1e-3);
+  EXPECT_LT(err, 1e-8 * (1.0 + size));
+  // Zero shift through the adapter is exactly zero in the paper form too.
+  PaperSettings<double> ps;
+  auto pws = std::make_unique<PaperWs>();
+  ASSERT_EQ(paper_adjust(*n, prior, prior, ps, *pws, *adj), AdjustStatus::ok);
+  for (int t = 0; t < kT; ++t) EXPECT_EQ(adj->delta_u[t].cwiseAbs().maxCoeff(), 0.0);
+  // A stopping tolerance below rounding drives the DDP's regularisation up: reported.
+  solver->settings.stop_expected_reduction = 1e-30;
+  fill_lq(p, o, *lq);
+  (void)solver->solve(*lq, p.x0);
+  if (solver->solution.regularisation > kMaxExactRegularisation) {
+    EXPECT_EQ(nominal_from_ddp(*lq, data, scratch, solver->solution, 0.0, p.dt, *n), AdjustStatus::ddp_regularised);
+  }
+  retro::ddp::Solution<Lq, kT> empty;
+  EXPECT_EQ(nominal_from_ddp(*lq, data, scratch, empty, 0.0, p.dt, *n), AdjustStatus::invalid_input);
+}

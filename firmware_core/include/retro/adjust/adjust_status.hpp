@@ -15,6 +15,8 @@ enum class AdjustStatus : std::uint8_t {
   not_prepared,                 // the sensitivity cache does not belong to this nominal (call prepare)
   aliasing,                     // input and output objects are the same where they must differ
   adjustment_not_ok,            // commit() was given an adjustment whose status is not ok
+  ddp_regularised,              // (warning, nominal_from_ddp) the DDP gains carry a regularisation
+                                // mu > 1e-6: the Nominal is filled and usable, the sensitivity is inexact
 };
 
 [[nodiscard]] constexpr const char* to_string(AdjustStatus s) noexcept {
@@ -28,6 +30,7 @@ enum class AdjustStatus : std::uint8_t {
     case AdjustStatus::not_prepared: return "not_prepared";
     case AdjustStatus::aliasing: return "aliasing";
     case AdjustStatus::adjustment_not_ok: return "adjustment_not_ok";
+    case AdjustStatus::ddp_regularised: return "ddp_regularised";
   }
   return "unknown";
 }
