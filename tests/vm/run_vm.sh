@@ -41,7 +41,7 @@ t0=$SECONDS
 set +e
 timeout --kill-after=10 "${RETRO_VM_TIMEOUT:-300}" qemu-system-x86_64 -accel tcg -cpu max -m 1024 -smp 1 \
   -nographic -no-reboot -kernel "$kernel" -initrd "$work/initramfs.cpio.gz" \
-  -append "console=ttyS0 panic=-1 loglevel=3" > "$log" 2>&1 < /dev/null
+  -append "console=ttyS0 panic=-1 loglevel=3 no_timer_check" > "$log" 2>&1 < /dev/null
 rc=$?
 set -e
 cat "$log"
