@@ -79,49 +79,70 @@ inline void rk4_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Vec3<Scalar>& p,
 // Covariance propagation over one step h with the block state-transition matrix described above,
 // J evaluated at the velocity v_mid. q_m2_s3 >= 0 is the white-acceleration spectral density; it is
 // applied only for h > 0 (backward propagation transports the covariance without adding noise).
-// Works on the 3x3 blocks (Ppp, Ppv, Pvv) and keeps the result exactly symmetric.
+// Exploits J = alpha I + beta v v^T (alpha = -k|v|, beta = -k/|v|), so B = b0 I + b1 v v^T and
+// C = c0 I + c1 v v^T, and every product with them is a scaled copy plus a rank-1 term:
+//   M     = Ppv + B Pvv                  = Ppv + b0 Pvv + b1 v w^T,          w = Pvv v
+//   Ppp'  = Ppp + M B + B Ppv^T          = Ppp + b0 (M + Ppv^T) + b1 (M v v^T + v (Ppv v)^T)
+//   Ppv'  = M C                          = c0 M + c1 (M v) v^T
+//   Pvv'  = C Pvv C                      = c0^2 Pvv + c0 c1 (w v^T + v w^T) + c1^2 (v^T w) v v^T
+// The result is exactly symmetric (upper triangles computed as averages of both orderings, mirrored).
 template <typename Scalar>
-inline void propagate_covariance(Scalar k, const Vec3<Scalar>& v_mid, Scalar h, Scalar q_m2_s3,
+inline void propagate_covariance(Scalar k, const Vec3<Scalar>& v, Scalar h, Scalar q_m2_s3,
                                  BallCovariance<Scalar>& P) noexcept {
-  const Mat3<Scalar> J = drag_jacobian(k, v_mid);
-  Mat3<Scalar> J2;
-  J2.noalias() = J.lazyProduct(J);
-  const Scalar hh2 = Scalar(0.5) * h * h;
-  Mat3<Scalar> B = hh2 * J;  // h I + h^2/2 J
-  B.diagonal().array() += h;
-  Mat3<Scalar> C = h * J + hh2 * J2;  // I + h J + h^2/2 J^2
-  C.diagonal().array() += Scalar(1);
-
-  const Mat3<Scalar> Ppp = P.template topLeftCorner<3, 3>();
-  const Mat3<Scalar> Ppv = P.template topRightCorner<3, 3>();
-  const Mat3<Scalar> Pvv = P.template bottomRightCorner<3, 3>();
-  Mat3<Scalar> M = Ppv;  // Ppv + B Pvv
-  M.noalias() += B.lazyProduct(Pvv);
-  Mat3<Scalar> new_pp = Ppp;  // Ppp + M B + B Ppv^T
-  new_pp.noalias() += M.lazyProduct(B);
-  new_pp.noalias() += B.lazyProduct(Ppv.transpose());
-  Mat3<Scalar> new_pv;
-  new_pv.noalias() = M.lazyProduct(C);
-  Mat3<Scalar> CPvv;
-  CPvv.noalias() = C.lazyProduct(Pvv);
-  Mat3<Scalar> new_vv;
-  new_vv.noalias() = CPvv.lazyProduct(C);
-  if (h > Scalar(0) && q_m2_s3 > Scalar(0)) {
-    const Scalar qpp = q_m2_s3 * h * h * h / Scalar(3);
-    const Scalar qpv = q_m2_s3 * hh2;
-    const Scalar qvv = q_m2_s3 * h;
-    new_pp.diagonal().array() += qpp;
-    new_pv.diagonal().array() += qpv;
-    new_vv.diagonal().array() += qvv;
+  using std::sqrt;
+  const Scalar s2 = v.squaredNorm();
+  const Scalar s = sqrt(s2);
+  Scalar alpha = Scalar(0), beta = Scalar(0);
+  if (s > Scalar(1e-9)) {
+    alpha = -k * s;
+    beta = -k / s;
   }
-  // Exact symmetry (the products above are symmetric only up to rounding).
-  P.template topLeftCorner<3, 3>() = Scalar(0.5) * (new_pp + new_pp.transpose());
-  P.template bottomRightCorner<3, 3>() = Scalar(0.5) * (new_vv + new_vv.transpose());
-  P.template topRightCorner<3, 3>() = new_pv;
-  P.template bottomLeftCorner<3, 3>() = new_pv.transpose();
+  const Scalar hh2 = Scalar(0.5) * h * h;
+  const Scalar b0 = h + hh2 * alpha, b1 = hh2 * beta;
+  const Scalar c0 = Scalar(1) + h * alpha + hh2 * alpha * alpha;
+  const Scalar c1 = h * beta + hh2 * (Scalar(2) * alpha * beta + beta * beta * s2);
+
+  // Blocks of P (P symmetric: only the upper triangles of Ppp and Pvv are read).
+  const Mat3<Scalar> Ppv = P.template topRightCorner<3, 3>();
+  Vec3<Scalar> w;  // Pvv v
+  for (int i = 0; i < 3; ++i) w(i) = P(3 + i, 3) * v(0) + P(3 + i, 4) * v(1) + P(3 + i, 5) * v(2);
+  Mat3<Scalar> M;  // Ppv + b0 Pvv + b1 v w^T
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) M(i, j) = Ppv(i, j) + b0 * P(3 + i, 3 + j) + b1 * v(i) * w(j);
+  const Vec3<Scalar> Mv = M * v;
+  const Vec3<Scalar> Ppv_v = Ppv * v;
+  const Scalar vw = v.dot(w);
+  const Scalar cc = c0 * c1, c00 = c0 * c0, c11 = c1 * c1 * vw;
+  Scalar qpp = Scalar(0), qpv = Scalar(0), qvv = Scalar(0);
+  if (h > Scalar(0) && q_m2_s3 > Scalar(0)) {
+    qpp = q_m2_s3 * h * h * h / Scalar(3);
+    qpv = q_m2_s3 * hh2;
+    qvv = q_m2_s3 * h;
+  }
+  // Ppv' = c0 M + c1 (M v) v^T (full block; written to both off-diagonal blocks).
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      const Scalar val = c0 * M(i, j) + c1 * Mv(i) * v(j) + (i == j ? qpv : Scalar(0));
+      P(i, 3 + j) = val;
+      P(3 + j, i) = val;
+    }
+  // Symmetric blocks: compute the upper triangle as the average of (i,j) and (j,i) of the formulas, mirror.
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i <= j; ++i) {
+      const Scalar pp_ij = b0 * (M(i, j) + Ppv(j, i)) + b1 * (Mv(i) * v(j) + v(i) * Ppv_v(j));
+      const Scalar pp_ji = b0 * (M(j, i) + Ppv(i, j)) + b1 * (Mv(j) * v(i) + v(j) * Ppv_v(i));
+      const Scalar pp = P(i, j) + Scalar(0.5) * (pp_ij + pp_ji) + (i == j ? qpp : Scalar(0));
+      const Scalar vv = c00 * P(3 + i, 3 + j) + cc * (w(i) * v(j) + v(i) * w(j)) + c11 * v(i) * v(j) +
+                        (i == j ? qvv : Scalar(0));
+      P(i, j) = pp;
+      P(j, i) = pp;
+      P(3 + i, 3 + j) = vv;
+      P(3 + j, 3 + i) = vv;
+    }
 }
 
-// Mean and covariance over one step h: the covariance uses J at the RK4 mid-step velocity estimate.
+// Mean and covariance over one step h: the covariance uses J at the RK4 mid-step velocity
+// v + h/2 a(v) (RK4's second stage), evaluated before the mean moves.
 template <typename Scalar>
 inline void propagate_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Scalar q_m2_s3, Vec3<Scalar>& p,
                            Vec3<Scalar>& v, BallCovariance<Scalar>& P) noexcept {

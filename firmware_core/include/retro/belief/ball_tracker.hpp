@@ -87,7 +87,8 @@ struct TrackerSettings {
   Scalar max_speed_m_s = Scalar(40);               // an initial fit faster than this is rejected
   Scalar max_coast_s = Scalar(0.3);                // longest gap without a fused observation
   int max_consecutive_outliers = 5;                // more in a row: the track is lost
-  Scalar max_substep_s = Scalar(0.005);            // RK4 substep bound for predictions
+  Scalar max_substep_s = Scalar(0.005);            // RK4 substep bound between observations
+  Scalar horizon_max_substep_s = Scalar(0.01);     // RK4 substep bound per belief-trajectory step
 };
 
 template <typename Scalar>
@@ -145,6 +146,7 @@ template <typename Scalar>
 template <typename Scalar>
 inline void propagate(const BallTrackerModel<Scalar>& m, Scalar dt, BallState<Scalar>& x,
                       BallCovariance<Scalar>& P) noexcept {
+  if (dt == Scalar(0)) return;
   const int n = substep_count(dt, m.settings.max_substep_s);
   const Scalar h = dt / static_cast<Scalar>(n);
   const Scalar k = m.ball.drag_k();

@@ -51,40 +51,50 @@ enum class PredictionStatus : std::uint8_t {
 }
 
 // Predict the belief trajectory from (x, P) at time t_x to t0_s + k dt_s, k = 0..T. Each horizon step
-// uses ceil(dt / max_substep) RK4 substeps, at most kMaxHorizonSubsteps; the gap t0 - t_x at most
-// kMaxSubsteps. Work: O(T). Failure: invalid_argument / numerical, `out` untouched.
+// uses ceil(dt / horizon_max_substep_s) RK4 substeps, at most kMaxHorizonSubsteps; the gap t0 - t_x at
+// most kMaxSubsteps (of max_substep_s). Work: O(T), no copies of the trajectory.
+// Failure modes: invalid_argument (non-finite x or P, non-finite t0/dt, dt <= 0, t0 earlier than t_x by
+// more than 1 s): `out` untouched. numerical (the propagation overflowed): every step of `out` is set to
+// the (finite) belief at t0 - or at t_x if that one overflowed - with t0_s and dt_s set: a frozen belief.
 template <typename Scalar, int T>
 [[nodiscard]] inline PredictionStatus predict_belief_from_state(const BallTrackerModel<Scalar>& m,
                                                                 const BallState<Scalar>& x0,
                                                                 const BallCovariance<Scalar>& P0, Scalar t_x,
                                                                 Scalar t0_s, Scalar dt_s,
                                                                 BeliefTrajectory<Scalar, T>& out) noexcept {
-  if (!is_finite(t0_s) || !is_finite(dt_s) || !(dt_s > Scalar(0)) || !(t0_s >= t_x - Scalar(1)))
+  if (!is_finite(t0_s) || !is_finite(dt_s) || !(dt_s > Scalar(0)) || !(t0_s >= t_x - Scalar(1)) ||
+      !all_finite(x0) || !all_finite(P0))
     return PredictionStatus::invalid_argument;
   BallState<Scalar> x = x0;
   BallCovariance<Scalar> P = P0;
   detail::propagate(m, t0_s - t_x, x, P);
+  if (!all_finite(x) || !all_finite(P)) {
+    x = x0;
+    P = P0;
+  }
   const Scalar k = m.ball.drag_k();
   const Scalar q = m.settings.process_noise_m2_s3;
-  int n = detail::substep_count(dt_s, m.settings.max_substep_s);
+  int n = detail::substep_count(dt_s, m.settings.horizon_max_substep_s);
   if (n > kMaxHorizonSubsteps) n = kMaxHorizonSubsteps;
   const Scalar h = dt_s / static_cast<Scalar>(n);
   Vec3<Scalar> p = x.template head<3>();
   Vec3<Scalar> v = x.template tail<3>();
-  // Write into a local copy only through `out` after the finiteness check of the last step: the
-  // trajectory is finite iff its last step is (every step's values feed into the next).
-  BeliefTrajectory<Scalar, T> tmp;
-  tmp.t0_s = t0_s;
-  tmp.dt_s = dt_s;
-  tmp.steps[0].mean = p;
-  tmp.steps[0].covariance = P.template topLeftCorner<3, 3>();
+  out.t0_s = t0_s;
+  out.dt_s = dt_s;
+  out.steps[0].mean = p;
+  out.steps[0].covariance = P.template topLeftCorner<3, 3>();
   for (int s = 1; s <= T; ++s) {
     for (int i = 0; i < n; ++i) propagate_step(m.ball.gravity_m_s2, k, h, q, p, v, P);
-    tmp.steps[static_cast<std::size_t>(s)].mean = p;
-    tmp.steps[static_cast<std::size_t>(s)].covariance = P.template topLeftCorner<3, 3>();
+    Gaussian3<Scalar>& g = out.steps[static_cast<std::size_t>(s)];
+    g.mean = p;
+    g.covariance = P.template topLeftCorner<3, 3>();
   }
-  if (!all_finite(p) || !all_finite(v) || !all_finite(P)) return PredictionStatus::numerical;
-  out = tmp;
+  // Finite at the end iff finite throughout (each step feeds the next; overflow propagates to inf/NaN).
+  if (!all_finite(p) || !all_finite(v) || !all_finite(P)) {
+    const Gaussian3<Scalar> frozen = out.steps[0];
+    for (int s = 1; s <= T; ++s) out.steps[static_cast<std::size_t>(s)] = frozen;
+    return PredictionStatus::numerical;
+  }
   return PredictionStatus::ok;
 }
 

@@ -1,0 +1,150 @@
+// Cost of the belief hot path: one EKF observation update plus the full belief-trajectory prediction
+// for T = 100 (target < 5 us), its parts, the Gaussian KL and GMM inference. The baseline, measured in
+// the same run, is one 6x6 covariance product P = F P F^T (the unit of work of a naive EKF step); each
+// benchmark reports its time in those units (counter "x_baseline" = time / baseline time).
+#include <benchmark/benchmark.h>
+
+#include <ctime>
+#include <memory>
+#include <vector>
+#include <random>
+
+#include "retro/belief/ball_tracker.hpp"
+#include "retro/belief/belief_trajectory.hpp"
+#include "retro/belief/gmm_predictor.hpp"
+#include "retro/belief/kl_divergence.hpp"
+#include "retro_tools/ball_flight_sim.hpp"
+
+namespace {
+
+namespace rb = retro::belief;
+namespace rt = retro::tools;
+
+double g_baseline_ns = 0.0;
+
+struct Fixture {
+  rb::BallTrackerModel<double> model;
+  rb::BallTrackerData<double> tracking;  // a track 20 frames in
+  rb::Observation<double> next;
+  Fixture() {
+    rt::FlightParams f;
+    f.drag_k = model.ball.drag_k();
+    std::mt19937_64 rng(1);
+    const auto th = rt::sample_throw(rt::ThrowSpec{}, f, rng);
+    const auto frames = rt::observe_flight(f, th, rt::CameraSpec{}, 0.3, rng);
+    for (int i = 0; i < 20; ++i) (void)rb::tracker_update(model, tracking, {frames[i].t_s, frames[i].position_m, true});
+    next = {frames[20].t_s, frames[20].position_m, true};
+  }
+};
+
+const Fixture& fixture() {
+  static const Fixture f;
+  return f;
+}
+
+void report(benchmark::State& state) {
+  // kIsIterationInvariantRate | kInvert gives time per iteration / value: value = baseline seconds.
+  if (g_baseline_ns > 0.0)
+    state.counters["x_baseline"] = benchmark::Counter(
+        g_baseline_ns * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+void BM_Baseline_CovarianceProduct6(benchmark::State& state) {
+  Eigen::Matrix<double, 6, 6> F = Eigen::Matrix<double, 6, 6>::Identity() * 0.99, P = Eigen::Matrix<double, 6, 6>::Identity();
+  F(0, 3) = 0.01;
+  for (auto _ : state) {
+    P = (F * P * F.transpose()).eval();
+    benchmark::DoNotOptimize(P);
+  }
+  // Thread CPU time, like the "CPU" column the ratios are taken against (the machine may be shared).
+  auto cpu_ns = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+  };
+  const double start = cpu_ns();
+  constexpr int kN = 2000000;
+  for (int i = 0; i < kN; ++i) {
+    P = (F * P * F.transpose()).eval();
+    benchmark::DoNotOptimize(P);
+  }
+  g_baseline_ns = (cpu_ns() - start) / kN;
+  state.counters["baseline_cpu_ns"] = g_baseline_ns;
+}
+BENCHMARK(BM_Baseline_CovarianceProduct6)->Iterations(1000);
+
+void BM_UpdatePlusHorizon100(benchmark::State& state) {
+  const auto& fx = fixture();
+  auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  rb::BallTrackerData<double> d;
+  for (auto _ : state) {
+    d = fx.tracking;
+    benchmark::DoNotOptimize(rb::tracker_update(fx.model, d, fx.next));
+    benchmark::DoNotOptimize(rb::predict_belief(fx.model, d, fx.next.t_s, 0.01, *traj));
+    benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
+  }
+  report(state);
+}
+BENCHMARK(BM_UpdatePlusHorizon100);
+
+void BM_UpdateOnly(benchmark::State& state) {
+  const auto& fx = fixture();
+  rb::BallTrackerData<double> d;
+  for (auto _ : state) {
+    d = fx.tracking;
+    benchmark::DoNotOptimize(rb::tracker_update(fx.model, d, fx.next));
+    benchmark::DoNotOptimize(d.x(0));
+  }
+  report(state);
+}
+BENCHMARK(BM_UpdateOnly);
+
+void BM_Horizon100Only(benchmark::State& state) {
+  const auto& fx = fixture();
+  auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(rb::predict_belief(fx.model, fx.tracking, fx.tracking.t_s, 0.01, *traj));
+    benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
+  }
+  report(state);
+}
+BENCHMARK(BM_Horizon100Only);
+
+void BM_KlGaussian3(benchmark::State& state) {
+  rb::Gaussian3<double> p, q;
+  p.covariance << 2e-4, 1e-5, 0, 1e-5, 3e-4, 2e-5, 0, 2e-5, 1e-4;
+  q.covariance = 1.3 * p.covariance;
+  q.mean << 0.01, -0.02, 0.005;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(rb::kl_divergence(p, q));
+    benchmark::ClobberMemory();
+  }
+  report(state);
+}
+BENCHMARK(BM_KlGaussian3);
+
+void BM_GmmRegress12(benchmark::State& state) {
+  // A synthetic 12-component model (the shipped file's size); inference cost does not depend on values.
+  auto model = std::make_unique<rb::InterceptGmm<double>>();
+  std::vector<double> v = {rb::kGmmMagic, rb::kGmmVersion, 12, 6, 3, 1, 0, 0, 0.45, 0, 1, 0, 0, 0, 1};
+  for (int c = 0; c < 12; ++c) {
+    v.push_back(1.0 / 12);
+    for (int i = 0; i < 9; ++i) v.push_back(0.1 * (i + c));
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 9; ++j) v.push_back(i == j ? 1.0 + 0.1 * c : 0.05);
+  }
+  if (rb::gmm_load(v.data(), v.size(), *model) != rb::GmmStatus::ok) state.SkipWithError("model did not load");
+  Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Constant(0.4);
+  Eigen::Vector3d m;
+  Eigen::Matrix3d C;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(rb::gmm_regress(*model, x, m, C));
+    benchmark::DoNotOptimize(m(0));
+  }
+  report(state);
+}
+BENCHMARK(BM_GmmRegress12);
+
+}  // namespace
+
+BENCHMARK_MAIN();
