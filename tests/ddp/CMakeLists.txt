@@ -1,6 +1,7 @@
 # DDP solver tests (owner: DDP engineer). One executable for the generic solver and the Panda problems,
 # one for the comparison with Ipopt (test-only dependency, coinor-libipopt-dev).
 retro_add_test(test_ddp SOURCES test_ddp_lq.cpp test_ddp_panda.cpp LABELS ddp)
+retro_add_test(test_ddp_robustness SOURCES test_ddp_robustness.cpp LABELS ddp long)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)

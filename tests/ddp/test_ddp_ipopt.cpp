@@ -216,17 +216,17 @@ TEST(DdpIpopt, TorqueFormOptimumMatchesIpopt) {
   compare_with_ipopt<Torque, kT>(*p, x0, p->cost.u_ref, true);
 }
 
-TEST(DdpIpopt, TorqueFormWithTcpVelocityAndBarriersMatchesIpopt) {
+// The terminal TCP-velocity term and the joint-limit barrier (an obstacle in the way would make the
+// problem non-convex: DDP and Ipopt may then end in different local minima; the paper-form comparison
+// has an active obstacle placed beside the path instead).
+TEST(DdpIpopt, TorqueFormWithTcpVelocityAndJointLimitsMatchesIpopt) {
   auto p = reference_torque_problem();
   p->dt = 0.02;
   p->cost.w_control = 1e-2;
   p->cost.w_tcp_velocity_terminal = 1.0;
+  p->cost.tcp_velocity_target = Vec3<double>(0.0, 0.0, 0.2);
   p->cost.w_joint_limit = 10.0;
-  p->cost.joint_limit_margin = 0.3;
-  p->cost.w_collision = 100.0;
-  p->cost.obstacle_count = 1;
-  p->cost.obstacles[0].center = Vec3<double>(0.45, 0.0, 0.55);
-  p->cost.obstacles[0].radius = 0.05;
+  p->cost.joint_limit_margin = 0.8;
   const Vec<double, 14> x0 = Torque::initial_state(p->cost.q_ref, model::JointVec<double>::Zero());
   compare_with_ipopt<Torque, kT>(*p, x0, p->cost.u_ref, false);
 }

@@ -9,10 +9,12 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
+#include <cstdio>
 #include <memory>
 #include <random>
 
 #include "retro/ddp/lq_problem.hpp"
+#include "retro/ddp/panda_paper_problem.hpp"
 #include "retro/ddp/panda_torque_problem.hpp"
 #include "retro/ddp/solver.hpp"
 #include "retro/model/dynamics.hpp"
@@ -242,6 +244,25 @@ BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::plain)->Unit(benchmark::k
 BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::noalias)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::lazy)->Unit(benchmark::kMicrosecond);
 
+template <typename P, int T>
+void print_footprint(const char* name) {
+  std::printf("footprint %-22s T=%3d  Workspace %8zu B  Solution %8zu B  problem %6zu B  total %8zu B\n", name, T,
+              sizeof(Workspace<P, T>), sizeof(Solution<P, T>), sizeof(P),
+              sizeof(Workspace<P, T>) + sizeof(Solution<P, T>) + sizeof(P));
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  print_footprint<PandaPaperProblem<double>, 50>("PandaPaperProblem");
+  print_footprint<PandaPaperProblem<double>, 100>("PandaPaperProblem");
+  print_footprint<PandaPaperProblem<double>, 200>("PandaPaperProblem");
+  print_footprint<Torque, 50>("PandaTorqueProblem");
+  print_footprint<Torque, 100>("PandaTorqueProblem");
+  print_footprint<Torque, 200>("PandaTorqueProblem");
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

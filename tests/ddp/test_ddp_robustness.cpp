@@ -1,0 +1,73 @@
+// Robustness (label long: 20,000 solves): random targets, many unreachable or below the floor, NaN
+// targets, random start configurations inside and outside the joint limits, both Panda forms.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <random>
+
+#include "panda_fixtures.hpp"
+
+namespace {
+using namespace retro;
+using namespace retro::ddp;
+using namespace retro::ddp::testing;
+
+// Robustness: random targets, many unreachable or below the floor, random start configurations inside
+// and outside the joint limits. Never NaN, always a status, always finite limit-respecting controls.
+template <typename P, int T, typename Make>
+void robustness(Make make, int trials, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> tgt(-3.0, 3.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  auto p = make();
+  auto s = std::make_unique<Solver<P, T>>();
+  s->settings.max_iterations = 5;
+  int statuses[8] = {};
+  for (int k = 0; k < trials; ++k) {
+    p->cost.target = Vec3<double>(tgt(g), tgt(g), tgt(g));
+    if (k % 97 == 0) p->cost.target.x() = std::numeric_limits<double>::quiet_NaN();
+    model::JointVec<double> q0;
+    for (int i = 0; i < 7; ++i) {
+      const double lo = p->model.q_min(i), hi = p->model.q_max(i);
+      q0(i) = lo - 0.5 + (hi - lo + 1.0) * unit(g);  // sometimes outside the limits
+    }
+    p->cost.w_joint_limit = (k % 2) ? 1.0 : 0.0;
+    StateOf<P> x0;
+    if constexpr (P::NX == 14) {
+      x0 = P::initial_state(q0, model::JointVec<double>::Zero());
+      cold_start(s->solution, ControlOf<P>::Zero());
+    } else {
+      x0 = p->initial_state(s->workspace.data, q0);
+      cold_start(s->solution, ControlOf<P>::Zero());
+    }
+    const SolverStatus st = s->solve(*p, x0);
+    statuses[static_cast<int>(st)]++;
+    ControlOf<P> lo, hi;
+    bool ok = true;
+    for (int t = 0; t < T; ++t) {
+      p->control_bounds(t, lo, hi);
+      const auto& u = s->solution.u_bar[static_cast<std::size_t>(t)];
+      ok = ok && all_finite(u) && (u.array() >= lo.array()).all() && (u.array() <= hi.array()).all();
+      ok = ok && all_finite(s->solution.K[static_cast<std::size_t>(t)]) && all_finite(s->solution.k[static_cast<std::size_t>(t)]);
+    }
+    for (const auto& x : s->solution.x_bar) ok = ok && all_finite(x);
+    ok = ok && std::isfinite(s->solution.cost);
+    ASSERT_TRUE(ok) << "trial " << k << " status " << to_string(st);
+    if (std::isnan(p->cost.target.x())) {
+      EXPECT_EQ(st, SolverStatus::non_finite_input);
+    }
+  }
+  for (int i = 0; i < 8; ++i)
+    if (statuses[i]) std::printf("  %s: %d\n", to_string(static_cast<SolverStatus>(i)), statuses[i]);
+}
+
+TEST(DdpPanda, RobustToTenThousandRandomTargetsTorqueForm) {
+  robustness<Torque, 5>([] { return reference_torque_problem(); }, 10000, 1);
+}
+TEST(DdpPanda, RobustToTenThousandRandomTargetsPaperForm) {
+  robustness<Paper, 5>([] { return reference_paper_problem(); }, 10000, 2);
+}
+
+}  // namespace
