@@ -60,6 +60,8 @@ S run_everything() {
   sum += a.sum() + b.sum() + c.sum();
   rnea_derivatives(model, data, q, qd, tau, a, b);
   sum += a.sum() + b.sum();
+  rnea_derivatives_dual(model, data, q, qd, tau, a, b);
+  sum += a.sum() + b.sum();
   S e = S(0);
   kinetic_energy(model, data, q, qd, e);
   sum += e;

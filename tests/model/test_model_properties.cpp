@@ -158,6 +158,22 @@ TEST(ModelDerivatives, RneaDerivativesMatchCentralDifferences) {
   }
 }
 
+TEST(ModelDerivatives, AnalyticRneaDerivativesMatchDualNumbers) {
+  // Two independent routes to the same partials: the closed-form recursion and forward-mode AD.
+  const auto model = make_panda<double>();
+  ArmData<double> data;
+  std::mt19937_64 rng(19);
+  for (int n = 0; n < 1000; ++n) {
+    const State s = random_state(model, rng);
+    const JV qdd = s.x / 5.0;
+    M7 a, b, c, d;
+    ASSERT_EQ(rnea_derivatives(model, data, s.q, s.qd, qdd, a, b), ModelStatus::ok);
+    ASSERT_EQ(rnea_derivatives_dual(model, data, s.q, s.qd, qdd, c, d), ModelStatus::ok);
+    ASSERT_LT(max_rel_err(a, c), 1e-10);
+    ASSERT_LT(max_rel_err(b, d), 1e-10);
+  }
+}
+
 TEST(ModelDerivatives, KinematicDerivativesMatchCentralDifferences) {
   const auto model = make_panda<double>();
   ArmData<double> data, fd_data;
@@ -328,6 +344,9 @@ TEST(ModelProperties, AllocationFreeAndBitIdentical) {
     friction_torque_derivative(model, s.qd, dtf);
     aba_derivatives(model, data, s.q, s.qd, s.x, a, b, t);
     rnea_derivatives(model, data, s.q, s.qd, s.x, a, b);
+    h.add(a);
+    h.add(b);
+    rnea_derivatives_dual(model, data, s.q, s.qd, s.x, a, b);
     kinetic_energy(model, data, s.q, s.qd, ke);
     potential_energy(model, data, s.q, pe);
     h.add(data.tcp_position);

@@ -42,6 +42,19 @@ struct AbaScratch {
 
 struct Empty {};
 
+// World-frame quantities of the analytic RNEA derivatives (spatial vectors [angular; linear] at the
+// base origin).
+template <typename S>
+struct AnalyticDerivativeScratch {
+  std::array<Vec<S, 6>, kJoints> axis{};       // S_k: joint motion subspace
+  std::array<Vec<S, 6>, kJoints> axis_dot{};   // Psi_dot_k = v_parent x S_k
+  std::array<Vec<S, 6>, kJoints> axis_ddot{};  // Psi_ddot_k = a_parent x S_k + v_parent x Psi_dot_k
+  std::array<Mat<S, 6, 6>, kJoints> inertia_c{};  // composite spatial inertia of the subtree
+  std::array<Mat<S, 6, 6>, kJoints> b_c{};        // composite of B_i = -(I_i [v_i x] + (I_i [v_i x])^T)
+  std::array<Vec<S, 6>, kJoints> momentum_c{};    // composite of h_i = I_i v_i
+  std::array<Vec<S, 6>, kJoints> force_c{};       // composite of f_i = I_i a_i + v_i x* h_i
+};
+
 template <typename S>
 struct DerivativeScratch {
   using D = Dual<S, kDerivativeDirections>;
@@ -53,6 +66,7 @@ struct DerivativeScratch {
   Mat<S, kJoints, kJoints> dtau_dq = Mat<S, kJoints, kJoints>::Zero();
   Mat<S, kJoints, kJoints> dtau_dqd = Mat<S, kJoints, kJoints>::Zero();
   Mat<S, kJoints, kJoints> minv = Mat<S, kJoints, kJoints>::Zero();
+  AnalyticDerivativeScratch<S> analytic{};
 };
 }  // namespace detail
 
