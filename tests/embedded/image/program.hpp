@@ -11,11 +11,24 @@
 #include <Eigen/Core>
 
 #include "report.hpp"
+#include "retro/adjust/adjustment.hpp"
+#include "retro/adjust/belief_shift.hpp"
+#include "retro/adjust/commit.hpp"
+#include "retro/adjust/nominal.hpp"
+#include "retro/adjust/paper_form.hpp"
+#include "retro/adjust/sensitivity_form.hpp"
 #include "retro/belief/ball_tracker.hpp"
 #include "retro/belief/belief_trajectory.hpp"
 #include "retro/belief/kl_divergence.hpp"
 #include "retro/ddp/lq_problem.hpp"
 #include "retro/ddp/solver.hpp"
+#include "retro/model/arm_data.hpp"
+#include "retro/model/arm_model.hpp"
+#include "retro/model/derivatives.hpp"
+#include "retro/model/dynamics.hpp"
+#include "retro/model/friction.hpp"
+#include "retro/model/kinematics.hpp"
+#include "retro/model/panda.hpp"
 
 namespace retro::embedded {
 
@@ -52,10 +65,21 @@ inline constexpr int kLqHorizon = 10;      // generic DDP solver on a small box-
 // Everything large of the program, in one object the caller puts in static storage (the image's .bss).
 template <typename S>
 struct ProgramState {
+  model::ArmModel<S> arm = model::make_panda<S>();
+  model::ArmData<S> arm_data{};
   belief::BallTracker<S> tracker{};
   belief::BeliefTrajectory<S, kBeliefHorizon> belief{};
   ddp::LqProblem<S, 4, 2, kLqHorizon> lq{};
   ddp::Solver<ddp::LqProblem<S, 4, 2, kLqHorizon>, kLqHorizon> lq_solver{};
+  adjust::Nominal<S, 4, 2, kLqHorizon> nominal{};
+  std::array<belief::Gaussian3<S>, kLqHorizon + 1> prior{};
+  std::array<belief::Gaussian3<S>, kLqHorizon + 1> posterior{};
+  std::array<S, kLqHorizon + 1> kl{};
+  adjust::PaperWorkspace<S, 4, 2, kLqHorizon> paper_ws{};
+  adjust::Adjustment<S, 4, 2, kLqHorizon> paper{};
+  adjust::SensitivityCache<S, 2, kLqHorizon> sensitivity_cache{};
+  adjust::SensitivityWorkspace<S, 4, 2, kLqHorizon> sensitivity_ws{};
+  adjust::Adjustment<S, 4, 2, kLqHorizon> sensitivity{};
 };
 
 // Section "belief": eight camera observations of a throw (fixed, with fixed pseudo-noise) through the
@@ -133,13 +157,107 @@ void run_ddp_lq_section(Report& r, ProgramState<S>& st) noexcept {
   r.matrix("ddp_lq.V_xx0", sol.V_xx[0]);
 }
 
+// Section "model": the Panda model at a fixed state: FK, the TCP Jacobian, RNEA, gravity, CRBA, ABA,
+// friction and the ABA derivatives.
+template <typename S>
+void run_model_section(Report& r, ProgramState<S>& st) noexcept {
+  using model::JointVec;
+  const JointVec<S> q = (JointVec<S>() << S(0.1), S(-0.6), S(0.25), S(-2.1), S(0.15), S(1.7), S(0.8)).finished();
+  const JointVec<S> qd = (JointVec<S>() << S(0.3), S(-0.2), S(0.5), S(0.1), S(-0.4), S(0.6), S(-0.25)).finished();
+  const JointVec<S> qdd = (JointVec<S>() << S(1), S(-0.5), S(0.7), S(0.2), S(-1.1), S(0.4), S(0.9)).finished();
+  const JointVec<S> tau = (JointVec<S>() << S(2), S(-15), S(1.5), S(8), S(0.4), S(1.1), S(-0.2)).finished();
+  auto& m = st.arm;
+  auto& d = st.arm_data;
+  r.integer("model.fk_status", static_cast<long>(model::forward_kinematics(m, d, q)));
+  r.matrix("model.tcp_position", d.tcp_position);
+  r.matrix("model.tcp_rotation", d.tcp_rotation);
+  Mat<S, 6, model::kJoints> jac;
+  r.integer("model.jacobian_status", static_cast<long>(model::tcp_jacobian(m, d, q, jac)));
+  r.matrix("model.tcp_jacobian", jac);
+  JointVec<S> out;
+  r.integer("model.rnea_status", static_cast<long>(model::rnea(m, d, q, qd, qdd, out)));
+  r.matrix("model.rnea", out);
+  r.integer("model.gravity_status", static_cast<long>(model::gravity_torque(m, d, q, out)));
+  r.matrix("model.gravity", out);
+  Mat<S, model::kJoints, model::kJoints> mass;
+  r.integer("model.crba_status", static_cast<long>(model::crba(m, d, q, mass)));
+  r.matrix("model.crba", mass);
+  r.integer("model.aba_status", static_cast<long>(model::aba(m, d, q, qd, tau, out)));
+  r.matrix("model.aba", out);
+  r.integer("model.friction_status", static_cast<long>(model::friction_torque(m, qd, out)));
+  r.matrix("model.friction", out);
+  Mat<S, model::kJoints, model::kJoints> dq, dqd, dtau;
+  r.integer("model.aba_derivatives_status", static_cast<long>(model::aba_derivatives(m, d, q, qd, tau, dq, dqd, dtau)));
+  r.matrix("model.daba_dq", dq);
+  r.matrix("model.daba_dqd", dqd);
+  r.matrix("model.daba_dtau", dtau);
+}
+
+// Section "adjust": one RETRO adjustment of the LQ plan (section ddp_lq) for a belief shift of its target.
+// The nominal is that DDP solution; the task point is the planar position h(x) = (p_x, p_y, 0) with
+// weights matching the cost (W = diag(1, 1, 0), terminal 20). Prior and posterior are fixed Gaussians.
+// Both forms: the paper form (KL trigger, first-exit desirability, HJB law) and the sensitivity form;
+// then the paper adjustment is committed.
+template <typename S>
+void run_adjust_section(Report& r, ProgramState<S>& st) noexcept {
+  constexpr int T = kLqHorizon;
+  const auto& sol = st.lq_solver.solution;
+  auto& n = st.nominal;
+  for (int t = 0; t <= T; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    n.x_bar[i] = sol.x_bar[i];
+    n.task_point[i] = Vec3<S>(sol.x_bar[i](0), sol.x_bar[i](1), S(0));
+    n.task_jacobian[i].setZero();
+    n.task_jacobian[i](0, 0) = S(1);
+    n.task_jacobian[i](1, 1) = S(1);
+    n.target_weight[i] = Vec3<S>(S(1), S(1), S(0)).asDiagonal();
+    if (t == T) n.target_weight[i] = Vec3<S>(S(20), S(20), S(0)).asDiagonal();
+    const S s_t = static_cast<S>(t) / static_cast<S>(T);
+    st.prior[i].mean = Vec3<S>(S(0.1) * s_t, S(-0.05), S(0));
+    st.prior[i].covariance = S(0.01) * Mat3<S>::Identity();
+    st.posterior[i].mean = st.prior[i].mean + Vec3<S>(S(0.02), S(-0.01) * s_t, S(0.005));
+    st.posterior[i].covariance = S(0.012) * Mat3<S>::Identity();
+    st.posterior[i].covariance(0, 1) = st.posterior[i].covariance(1, 0) = S(0.001);
+    if (t == T) continue;
+    n.u_bar[i] = sol.u_bar[i];
+    n.f_x[i] = sol.f_x[i];
+    n.f_u[i] = sol.f_u[i];
+    n.K[i] = sol.K[i];
+    n.Q_uu[i] = sol.Q_uu[i];
+    n.l_uu[i] = st.lq.R[i];
+    for (int j = 0; j < 2; ++j) n.u_free[i](j) = ((sol.clamped[i] >> j) & 1u) != 0u ? S(0) : S(1);
+  }
+  n.t0_s = S(0);
+  n.dt_s = S(0.1);
+  const auto shift = adjust::detect_shift<S, T>(st.prior, st.posterior, S(0.05), st.kl);
+  r.integer("adjust.shift_status", static_cast<long>(shift.status));
+  r.integer("adjust.shift_triggered", shift.triggered ? 1 : 0);
+  r.value("adjust.max_kl", 0, shift.max_kl);
+  const adjust::PaperSettings<S> settings{};
+  r.integer("adjust.paper_status",
+            static_cast<long>(adjust::paper_adjust(n, st.prior, st.posterior, settings, st.paper_ws, st.paper)));
+  r.matrix("adjust.paper_du0", st.paper.delta_u[0]);
+  r.matrix("adjust.paper_du_last", st.paper.delta_u[T - 1]);
+  r.matrix("adjust.paper_dx_T", st.paper.delta_x[T]);
+  r.integer("adjust.prepare_status", static_cast<long>(adjust::prepare_sensitivity(n, st.sensitivity_cache)));
+  r.integer("adjust.sensitivity_status",
+            static_cast<long>(adjust::sensitivity_adjust(n, st.sensitivity_cache, st.prior, st.posterior,
+                                                         st.sensitivity_ws, st.sensitivity)));
+  r.matrix("adjust.sensitivity_du0", st.sensitivity.delta_u[0]);
+  r.matrix("adjust.sensitivity_dx_T", st.sensitivity.delta_x[T]);
+  r.integer("adjust.commit_status", static_cast<long>(adjust::commit_adjustment<S, 4, 2, T>(n, st.prior, st.posterior, st.paper)));
+  r.matrix("adjust.committed_u0", n.u_bar[0]);
+}
+
 // Runs every section; returns 0 (a failing firmware status is printed and compared, not fatal here).
 template <typename S>
 int run_program(Report& r, ProgramState<S>& st) noexcept {
   run_eigen_section<S>(r);
   run_libm_section<S>(r);
+  run_model_section<S>(r, st);
   run_belief_section<S>(r, st);
   run_ddp_lq_section<S>(r, st);
+  run_adjust_section<S>(r, st);
   r.integer("end.lines", r.lines() + 1);
   return 0;
 }
