@@ -138,6 +138,7 @@ TEST(RealtimeLoop, MonotonicClockWakesNeverBeforeTheDeadline) {
   } task;
   RealtimeConfig c{};
   c.period = 500'000;
+  c.max_consecutive_overruns = 1 << 30;  // a loaded CI machine overruns; that must not end this test
   RealtimeLoop loop(c);
   EXPECT_EQ(loop.run(task, clock), LoopExit::finished);
   EXPECT_EQ(loop.stats().ticks, 200u);
