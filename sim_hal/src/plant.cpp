@@ -2,6 +2,7 @@
 #include "retro/sim/plant.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -63,6 +64,8 @@ std::string validate_config(const PlantConfig& c) {
   if (!positive(c.integrator.relative_tolerance) || c.integrator.relative_tolerance >= 1.0)
     return "integrator.relative_tolerance must be in (0, 1)";
   if (!positive(c.integrator.absolute_tolerance)) return "integrator.absolute_tolerance must be > 0";
+  if (!nonneg(c.integrator.ball_relative_tolerance) || c.integrator.ball_relative_tolerance >= 1.0)
+    return "integrator.ball_relative_tolerance must be in [0, 1)";
   if (!positive(c.integrator.absolute_tolerance_velocity))
     return "integrator.absolute_tolerance_velocity must be > 0";
   if (c.integrator.max_steps_per_call < 1) return "integrator.max_steps_per_call must be >= 1";
@@ -140,6 +143,8 @@ struct Plant::Impl {
   std::vector<Eigen::Vector3d> centers;
   std::vector<int> roots_found;
   std::vector<int> roots_dir;
+  std::array<double, kStates> rtol{};
+  std::array<double, kStates> atol{};
 
   double* Y() { return N_VGetArrayPointer(y); }
 
@@ -346,6 +351,20 @@ struct Plant::Impl {
     return 0;
   }
 
+  // Per-component tolerances: ewt_i = 1 / (rtol_i |y_i| + atol_i) (CVODE's weight, component-wise rtol).
+  static int error_weights(N_Vector yv, N_Vector ewt, void* user) {
+    auto& s = *static_cast<Impl*>(user);
+    const double* yy = N_VGetArrayPointer(yv);
+    double* w = N_VGetArrayPointer(ewt);
+    for (int i = 0; i < kStates; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const double d = s.rtol[k] * std::abs(yy[i]) + s.atol[k];
+      if (!(d > 0.0)) return -1;
+      w[i] = 1.0 / d;
+    }
+    return 0;
+  }
+
   static void error_handler(int, const char* module, const char* function, char* msg, void* user) {
     auto& s = *static_cast<Impl*>(user);
     s.cvode_message = std::string(module ? module : "CVODE") + "/" + (function ? function : "?") + ": " +
@@ -366,18 +385,15 @@ struct Plant::Impl {
     if (CVodeInit(cvode, &Impl::rhs, 0.0, y) != CV_SUCCESS) return fail_setup("CVodeInit failed");
     if (CVodeSetUserData(cvode, this) != CV_SUCCESS) return fail_setup("CVodeSetUserData failed");
     const auto& ic = cfg.integrator;
-    {
-      N_Vector atol = N_VNew_Serial(kStates, ctx);
-      if (!atol) return fail_setup("N_VNew_Serial failed");
-      double* a = N_VGetArrayPointer(atol);
-      for (int i = 0; i < kStates; ++i) {
-        const bool velocity = (i >= kQd && i < kQd + kJ) || i >= kBallV;
-        a[i] = velocity ? ic.absolute_tolerance_velocity : ic.absolute_tolerance;
-      }
-      const int rc = CVodeSVtolerances(cvode, ic.relative_tolerance, atol);
-      N_VDestroy(atol);
-      if (rc != CV_SUCCESS) return fail_setup("CVodeSVtolerances failed");
+    for (int i = 0; i < kStates; ++i) {
+      const bool velocity = (i >= kQd && i < kQd + kJ) || i >= kBallV;
+      const bool ball = i >= kBallP;
+      atol[static_cast<std::size_t>(i)] = velocity ? ic.absolute_tolerance_velocity : ic.absolute_tolerance;
+      rtol[static_cast<std::size_t>(i)] = ball && ic.ball_relative_tolerance > 0.0
+                                              ? std::min(ic.ball_relative_tolerance, ic.relative_tolerance)
+                                              : ic.relative_tolerance;
     }
+    if (CVodeWFtolerances(cvode, &Impl::error_weights) != CV_SUCCESS) return fail_setup("CVodeWFtolerances failed");
     jac_matrix = SUNDenseMatrix(kStates, kStates, ctx);
     if (!jac_matrix) return fail_setup("SUNDenseMatrix failed");
     linear_solver = SUNLinSol_Dense(y, jac_matrix, ctx);

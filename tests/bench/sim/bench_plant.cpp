@@ -142,7 +142,7 @@ void BM_PlantTorqueMode_NewtonMatrixReuse(benchmark::State& state) {
   cfg.integrator.newton_matrix_frequency = state.range(1);
   report(state, cfg, DriveMode::torque);
 }
-BENCHMARK(BM_PlantTorqueMode_NewtonMatrixReuse)->Args({30, 20})->Args({90, 20})->Args({90, 100})
+BENCHMARK(BM_PlantTorqueMode_NewtonMatrixReuse)->Args({30, 20})->Args({90, 20})->Args({30, 100})
     ->Unit(benchmark::kMillisecond);
 
 // Argument: drive loop rate in Hz.
@@ -188,6 +188,7 @@ void BM_LockstepRunnerFullLoop(benchmark::State& state) {
   for (auto _ : state) {
     retro::sim::SimConfig sc;
     if (state.range(0) > 0) sc.plant = with_tolerance({}, std::pow(10.0, -static_cast<double>(state.range(0))));
+    if (state.range(1) > 0) sc.plant.integrator.newton_matrix_max_delta_gamma = 0.01 * static_cast<double>(state.range(1));
     retro::sim::LockstepRunner runner(sc);
     (void)runner.reset(retro::sim::panda_ready_pose(), a_throw());
     PdTask task(runner);
@@ -206,8 +207,9 @@ void BM_LockstepRunnerFullLoop(benchmark::State& state) {
   state.counters["rtf"] = rtf_sum / n;
   state.counters["vs_default"] = rtf_sum / n / base;
 }
-// Argument: -log10 rtol as above (0: the defaults).
-BENCHMARK(BM_LockstepRunnerFullLoop)->Arg(0)->Arg(4)->Arg(5)->Unit(benchmark::kMillisecond);
+// Arguments: -log10 rtol as above (0: the defaults), Newton matrix delta-gamma threshold in percent (0:
+// the default).
+BENCHMARK(BM_LockstepRunnerFullLoop)->Args({0, 0})->Args({0, 90})->Args({4, 0})->Args({6, 0})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -56,15 +56,18 @@ struct IntegratorConfig {
   double relative_tolerance = 1e-5;
   double absolute_tolerance = 1e-7;           // on positions: q (rad) and ball position (m)
   double absolute_tolerance_velocity = 1e-5;  // on velocities: qd (rad/s) and ball velocity (m/s)
+  // The ball's states get their own, tighter relative tolerance (they are smooth, so it costs little;
+  // with the arm's rtol the ball's global error after 1 s reached ~1 mm). The ball uses
+  // min(ball_relative_tolerance, relative_tolerance); 0: relative_tolerance.
+  double ball_relative_tolerance = 1e-8;
   long max_steps_per_call = 20000;   // CVODE mxstep between two stop times
   // Largest internal step, s (0: no limit). Root finding only sees sign changes between steps, so this
   // bounds what an event can hide: a ball crossing the 2 x 0.04 m catch sphere at up to 80 m/s.
   double max_step_s = 0.001;
   JacobianKind jacobian = JacobianKind::difference_quotient;
   // Newton iteration matrix I - gamma J: refactor when gamma changed by more than this fraction, and at
-  // least every newton_matrix_frequency steps (CVODE's defaults are 0.3 and 20; 0.9 measured faster and
-  // no less accurate here, docs/plant.md).
-  double newton_matrix_max_delta_gamma = 0.9;
+  // least every newton_matrix_frequency steps (CVODE's defaults; 0.9 measured no better, docs/plant.md).
+  double newton_matrix_max_delta_gamma = 0.3;
   long newton_matrix_frequency = 20;
 };
 
