@@ -1,7 +1,7 @@
 // Cost of the belief hot path: one EKF observation update plus the full belief-trajectory prediction
 // for T = 100 (target < 5 us), its parts, the Gaussian KL and GMM inference. The baseline, measured in
-// the same run, is one 6x6 covariance product P = F P F^T (the unit of work of a naive EKF step); each
-// benchmark reports its time in those units (counter "x_baseline" = time / baseline time).
+// the same run, is one 6x6 covariance product Q = F P F^T (the unit of work of a naive EKF step); each
+// benchmark reports its thread CPU time per iteration and that time in baseline units ("x_baseline").
 #include <benchmark/benchmark.h>
 
 #include <ctime>
@@ -21,6 +21,35 @@ namespace rb = retro::belief;
 namespace rt = retro::tools;
 
 double g_baseline_ns = 0.0;
+
+double cpu_ns() {  // thread CPU time (the machine may be shared; wall time would measure the neighbours)
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+}
+
+// Sets counter "x_baseline" = CPU time per iteration / baseline CPU time.
+void report(benchmark::State& state, double start_cpu_ns) {
+  const double per_iter = (cpu_ns() - start_cpu_ns) / static_cast<double>(state.iterations());
+  state.counters["cpu_ns_per_iter"] = per_iter;
+  if (g_baseline_ns > 0.0) state.counters["x_baseline"] = per_iter / g_baseline_ns;
+}
+
+// Baseline: Q = F P F^T for fixed 6x6 F, P (fixed input: repeated P = F P F^T would decay to denormals).
+void BM_Baseline_CovarianceProduct6(benchmark::State& state) {
+  Eigen::Matrix<double, 6, 6> F = Eigen::Matrix<double, 6, 6>::Identity(), P = Eigen::Matrix<double, 6, 6>::Identity(), Q;
+  F.topRightCorner<3, 3>().diagonal().setConstant(0.01);
+  P(0, 3) = P(3, 0) = 0.1;
+  const double start = cpu_ns();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(P);
+    Q.noalias() = F * P * F.transpose();
+    benchmark::DoNotOptimize(Q);
+  }
+  g_baseline_ns = (cpu_ns() - start) / static_cast<double>(state.iterations());
+  state.counters["cpu_ns_per_iter"] = g_baseline_ns;
+}
+BENCHMARK(BM_Baseline_CovarianceProduct6)->Iterations(2000000);
 
 struct Fixture {
   rb::BallTrackerModel<double> model;
@@ -42,71 +71,43 @@ const Fixture& fixture() {
   return f;
 }
 
-void report(benchmark::State& state) {
-  // kIsIterationInvariantRate | kInvert gives time per iteration / value: value = baseline seconds.
-  if (g_baseline_ns > 0.0)
-    state.counters["x_baseline"] = benchmark::Counter(
-        g_baseline_ns * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-}
-
-void BM_Baseline_CovarianceProduct6(benchmark::State& state) {
-  Eigen::Matrix<double, 6, 6> F = Eigen::Matrix<double, 6, 6>::Identity() * 0.99, P = Eigen::Matrix<double, 6, 6>::Identity();
-  F(0, 3) = 0.01;
-  for (auto _ : state) {
-    P = (F * P * F.transpose()).eval();
-    benchmark::DoNotOptimize(P);
-  }
-  // Thread CPU time, like the "CPU" column the ratios are taken against (the machine may be shared).
-  auto cpu_ns = [] {
-    timespec t{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
-  };
-  const double start = cpu_ns();
-  constexpr int kN = 2000000;
-  for (int i = 0; i < kN; ++i) {
-    P = (F * P * F.transpose()).eval();
-    benchmark::DoNotOptimize(P);
-  }
-  g_baseline_ns = (cpu_ns() - start) / kN;
-  state.counters["baseline_cpu_ns"] = g_baseline_ns;
-}
-BENCHMARK(BM_Baseline_CovarianceProduct6)->Iterations(1000);
-
 void BM_UpdatePlusHorizon100(benchmark::State& state) {
   const auto& fx = fixture();
   auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
   rb::BallTrackerData<double> d;
+  const double start = cpu_ns();
   for (auto _ : state) {
     d = fx.tracking;
     benchmark::DoNotOptimize(rb::tracker_update(fx.model, d, fx.next));
     benchmark::DoNotOptimize(rb::predict_belief(fx.model, d, fx.next.t_s, 0.01, *traj));
     benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
   }
-  report(state);
+  report(state, start);
 }
 BENCHMARK(BM_UpdatePlusHorizon100);
 
 void BM_UpdateOnly(benchmark::State& state) {
   const auto& fx = fixture();
   rb::BallTrackerData<double> d;
+  const double start = cpu_ns();
   for (auto _ : state) {
     d = fx.tracking;
     benchmark::DoNotOptimize(rb::tracker_update(fx.model, d, fx.next));
     benchmark::DoNotOptimize(d.x(0));
   }
-  report(state);
+  report(state, start);
 }
 BENCHMARK(BM_UpdateOnly);
 
 void BM_Horizon100Only(benchmark::State& state) {
   const auto& fx = fixture();
   auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  const double start = cpu_ns();
   for (auto _ : state) {
     benchmark::DoNotOptimize(rb::predict_belief(fx.model, fx.tracking, fx.tracking.t_s, 0.01, *traj));
     benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
   }
-  report(state);
+  report(state, start);
 }
 BENCHMARK(BM_Horizon100Only);
 
@@ -115,11 +116,12 @@ void BM_KlGaussian3(benchmark::State& state) {
   p.covariance << 2e-4, 1e-5, 0, 1e-5, 3e-4, 2e-5, 0, 2e-5, 1e-4;
   q.covariance = 1.3 * p.covariance;
   q.mean << 0.01, -0.02, 0.005;
+  const double start = cpu_ns();
   for (auto _ : state) {
     benchmark::DoNotOptimize(rb::kl_divergence(p, q));
     benchmark::ClobberMemory();
   }
-  report(state);
+  report(state, start);
 }
 BENCHMARK(BM_KlGaussian3);
 
@@ -137,11 +139,12 @@ void BM_GmmRegress12(benchmark::State& state) {
   Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Constant(0.4);
   Eigen::Vector3d m;
   Eigen::Matrix3d C;
+  const double start = cpu_ns();
   for (auto _ : state) {
     benchmark::DoNotOptimize(rb::gmm_regress(*model, x, m, C));
     benchmark::DoNotOptimize(m(0));
   }
-  report(state);
+  report(state, start);
 }
 BENCHMARK(BM_GmmRegress12);
 
