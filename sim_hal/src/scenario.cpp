@@ -224,6 +224,12 @@ void parse_root(const YAML::Node& root, Scenario& s) {
                          c.absolute_tolerance_velocity = as_double(y, g);
                          positive(c.absolute_tolerance_velocity, y, g);
                        }},
+                      {"ball_relative_tolerance",
+                       [&](const YAML::Node& y, const std::string& g) {
+                         c.ball_relative_tolerance = as_double(y, g);
+                         check(c.ball_relative_tolerance >= 0.0 && c.ball_relative_tolerance < 1.0, y, g,
+                               "must be in [0, 1)");
+                       }},
                       {"max_steps_per_call",
                        [&](const YAML::Node& y, const std::string& g) {
                          const std::uint64_t v = as_u64(y, g);
@@ -347,6 +353,7 @@ std::string scenario_to_yaml(const Scenario& s) {
   y += "  relative_tolerance: " + num(s.integrator.relative_tolerance) + "\n";
   y += "  absolute_tolerance: " + num(s.integrator.absolute_tolerance) + "\n";
   y += "  absolute_tolerance_velocity: " + num(s.integrator.absolute_tolerance_velocity) + "\n";
+  y += "  ball_relative_tolerance: " + num(s.integrator.ball_relative_tolerance) + "\n";
   y += "  max_steps_per_call: " + std::to_string(s.integrator.max_steps_per_call) + "\n";
   y += std::string("  analytic_jacobian: ") + (s.integrator.jacobian == JacobianKind::analytic ? "true" : "false") + "\n";
   y += "throws:\n";
