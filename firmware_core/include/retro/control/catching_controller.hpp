@@ -1,0 +1,593 @@
+#pragma once
+// The catching controller: the state machine that turns camera frames and joint states into one
+// admissible joint command per 1 kHz tick (docs/controller.md).
+//
+//   idle --(track started)--> tracking --(belief good, intercept found)--> planning
+//   planning --(plan ready or plan start time reached)--> executing
+//   executing --(camera frame: method reaction changed the plan)--> adjusting --(next tick)--> executing
+//   executing/adjusting --(t >= t_intercept - catch_window)--> catching
+//   catching --(t > t_intercept + catch_window)--> retreating --(home reached)--> finished
+//   any --(fault)--> safe_stop (stays until reset())
+//
+// The planner is a template parameter satisfying CatchPlanner (below): the DDP solve in bounded slices,
+// its warm-started iterations and the RETRO adjustments live behind it, so that this file is the
+// method-independent part. At every tick the plan is sampled, the DDP feedback law is applied to the
+// COMMANDED state (the reference generator; the inner law or the drive closes the loop on the measured
+// state so that the two loops do not fight), the commanded joint state is integrated, limited
+// (command_limits.hpp) and sent as a position or as a computed torque (joint_tracking.hpp).
+//
+// Real-time: every tick does bounded work: at most kMaxObservationsPerTick tracker updates, at most one
+// belief prediction and one planner call (a slice of plan_iterations_per_tick DDP iterations, or one
+// adjustment). Nothing allocates; no exceptions; deterministic.
+#include <cmath>
+#include <concepts>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Cholesky>
+
+#include "retro/belief/ball_tracker.hpp"
+#include "retro/belief/belief_trajectory.hpp"
+#include "retro/control/command_limits.hpp"
+#include "retro/control/controller_types.hpp"
+#include "retro/control/intercept.hpp"
+#include "retro/control/joint_tracking.hpp"
+#include "retro/control/plan.hpp"
+
+namespace retro::control {
+
+enum class PlannerStatus : std::uint8_t {
+  ready = 0,    // a plan is available (export_plan)
+  in_progress,  // call iterate() again
+  failed,       // no usable plan (solver failure, bad input)
+};
+
+[[nodiscard]] constexpr const char* to_string(PlannerStatus s) noexcept {
+  switch (s) {
+    case PlannerStatus::ready: return "ready";
+    case PlannerStatus::in_progress: return "in_progress";
+    case PlannerStatus::failed: return "failed";
+  }
+  return "unknown";
+}
+
+// What kind of re-plan a begin() is.
+enum class SolveKind : std::uint8_t { cold = 0, warm = 1 };
+
+// The planner contract the controller is written against.
+//   begin(q, qd, t0_s, belief, intercept, kind)   start a solve whose plan starts at t0_s in state (q, qd)
+//                                                 and ends at belief.t0_s + T belief.dt_s (the intercept)
+//   iterate(n)                                    at most n DDP iterations; ready / in_progress / failed
+//   export_plan(plan)                             copy the current solution into the 1 kHz plan
+//   adjust(method, posterior, intercept, now, plan)  RETRO: closed-form change of the exported plan for
+//                                                 the posterior belief (same knots) from the knot executed
+//                                                 at `now` on; ready or failed
+//   state_of(q, qd, target)                       the planner's state vector for a joint state
+template <typename P>
+concept CatchPlanner = requires(P& p, const Vec<typename P::Scalar, 7>& q, typename P::Scalar t,
+                                const belief::BeliefTrajectory<typename P::Scalar, P::kHorizon>& b,
+                                const Intercept<typename P::Scalar>& ic, SolveKind kind, int n,
+                                Plan<typename P::Scalar, P::NX, P::NU, P::kHorizon>& plan, Method m) {
+  { p.begin(q, q, t, b, ic, kind) } -> std::same_as<PlannerStatus>;
+  { p.iterate(n) } -> std::same_as<PlannerStatus>;
+  { p.export_plan(plan) } -> std::same_as<bool>;
+  { p.adjust(m, b, ic, t, plan) } -> std::same_as<PlannerStatus>;
+  { p.state_of(q, q, ic.point_m) } -> std::same_as<Vec<typename P::Scalar, P::NX>>;
+};
+
+// Counters for the summary (per throw).
+struct ControllerStats {
+  std::uint32_t ticks = 0;
+  std::uint32_t observations = 0;      // camera frames handed in
+  std::uint32_t fused = 0;             // fused by the tracker
+  std::uint32_t plans = 0;             // first plans
+  std::uint32_t replans = 0;           // re-solves (multi-run) or warm re-plans (MPC) swapped in
+  std::uint32_t adjustments = 0;       // RETRO adjustments applied
+  std::uint32_t kl_triggers = 0;       // KL > lambda events
+  std::uint32_t planner_iterations = 0;// iterate() calls
+  std::uint32_t limit_ticks = 0;       // ticks with an active command limit
+};
+
+template <typename Planner, typename ArmModelT, typename ArmDataT>
+  requires CatchPlanner<Planner>
+class CatchingController {
+ public:
+  using S = typename Planner::Scalar;
+  static constexpr int NX = Planner::NX;
+  static constexpr int NU = Planner::NU;
+  static constexpr int T = Planner::kHorizon;
+  using PlanT = Plan<S, NX, NU, T>;
+  using BeliefT = belief::BeliefTrajectory<S, T>;
+  using JV = Vec<S, 7>;
+
+  // The planner and the model are owned by the caller (they are large; keep them static or in the
+  // executor) and must outlive the controller.
+  CatchingController(Planner& planner, const ArmModelT& model, ArmDataT& data) noexcept
+      : planner_(planner), model_(model), data_(data) {}
+
+  // Configure and return to idle. Returns false (and enters safe_stop with invalid_settings) when the
+  // settings are unusable.
+  bool configure(const ControllerSettings<S>& settings, const InterceptSettings<S>& intercept,
+                 const belief::BallTrackerModel<S>& tracker) noexcept {
+    settings_ = settings;
+    intercept_settings_ = intercept;
+    tracker_model_ = tracker;
+    reset();
+    if (!validate_settings(settings_)) {
+      enter_fault(FaultReason::invalid_settings);
+      return false;
+    }
+    return true;
+  }
+
+  // Back to idle (clears the track, the plan and the counters). Never fails.
+  void reset() noexcept {
+    state_ = ControllerState::idle;
+    fault_ = FaultReason::none;
+    belief::tracker_reset(tracker_);
+    plan_.valid = false;
+    started_ = false;
+    stats_ = ControllerStats{};
+    fused_since_start_ = 0;
+    planning_ticks_ = 0;
+    replanning_ = false;
+    oracle_set_ = false;
+    have_intercept_ = false;
+    last_obs_s_ = S(0);
+    have_obs_ = false;
+    last_joint_stamp_s_ = S(0);
+    joint_stamp_age_s_ = S(0);
+  }
+
+  // Oracle method: the true intercept (time and point from the simulator's exact ball path).
+  void set_oracle_intercept(const Intercept<S>& truth) noexcept {
+    oracle_ = truth;
+    oracle_set_ = truth.found && all_finite(truth.point_m) && is_finite(truth.time_s);
+  }
+
+  // One control period. Always writes a finite, admissible command into `out`.
+  void tick(const TickInput<S>& in, TickOutput<S>& out) noexcept {
+    ++stats_.ticks;
+    const S dt = settings_.control_period_s;
+    out.interface = settings_.command_interface;
+    out.limit_active = false;
+    // -- first tick: the commanded state starts at the measured one
+    if (!started_) {
+      if (all_finite(in.q) && all_finite(in.qd)) {
+        cmd_.q = in.q;
+      } else {
+        cmd_.q = settings_.q_home;
+      }
+      cmd_.qd.setZero();
+      cmd_.qdd.setZero();
+      tau_prev_.setZero();
+      hold_q_ = cmd_.q;
+      started_ = true;
+      last_joint_stamp_s_ = in.joint_stamp_s;
+      joint_stamp_age_s_ = S(0);
+    }
+    if (state_ != ControllerState::safe_stop) check_inputs(in);
+
+    // -- observations into the belief
+    bool new_frame = false;
+    if (state_ != ControllerState::safe_stop) {
+      const int count = in.observation_count < 0
+                            ? 0
+                            : (in.observation_count > kMaxObservationsPerTick ? kMaxObservationsPerTick
+                                                                             : in.observation_count);
+      for (int i = 0; i < count; ++i) {
+        ++stats_.observations;
+        const auto st = belief::tracker_update(tracker_model_, tracker_, in.observations[i]);
+        if (in.observations[i].valid && is_finite(in.observations[i].t_s)) {
+          last_obs_s_ = in.observations[i].t_s;
+          have_obs_ = true;
+        }
+        if (st == belief::TrackerStatus::ok || st == belief::TrackerStatus::track_started) {
+          ++stats_.fused;
+          ++fused_since_start_;
+          new_frame = true;
+        } else if (st == belief::TrackerStatus::track_lost) {
+          fused_since_start_ = 0;
+        }
+      }
+      check_ball_freshness(in);
+    }
+
+    JV q_request = cmd_.q;
+    switch (state_) {
+      case ControllerState::idle: {
+        q_request = hold_q_;
+        if (tracker_.state == belief::TrackState::tracking) {
+          state_ = ControllerState::tracking;
+          track_start_s_ = in.now_s;
+        }
+        break;
+      }
+      case ControllerState::tracking: {
+        q_request = hold_q_;
+        if (tracker_.state != belief::TrackState::tracking) break;
+        if (in.now_s - track_start_s_ > settings_.give_up_after_s) {
+          state_ = ControllerState::idle;
+          belief::tracker_reset(tracker_);
+          break;
+        }
+        if (fused_since_start_ < settings_.min_fused_observations && !(settings_.method == Method::oracle && oracle_set_))
+          break;
+        start_first_plan(in.now_s);
+        break;
+      }
+      case ControllerState::planning: {
+        q_request = hold_q_;
+        ++planning_ticks_;
+        ++stats_.planner_iterations;
+        const PlannerStatus ps = planner_.iterate(settings_.plan_iterations_per_tick);
+        const S t_start = next_plan_t0_;
+        const bool must_start = in.now_s + dt >= t_start || planning_ticks_ >= settings_.plan_max_ticks;
+        if (ps == PlannerStatus::failed) {
+          enter_fault(FaultReason::solver_failure);
+          break;
+        }
+        if (ps == PlannerStatus::ready || must_start) {
+          if (!planner_.export_plan(plan_) || !plan_is_finite(plan_)) {
+            enter_fault(FaultReason::solver_failure);
+            break;
+          }
+          ++stats_.plans;
+          state_ = ControllerState::executing;
+        }
+        break;
+      }
+      case ControllerState::adjusting:
+        state_ = ControllerState::executing;
+        [[fallthrough]];
+      case ControllerState::executing:
+      case ControllerState::catching: {
+        if (state_ != ControllerState::catching) react(in.now_s, new_frame);
+        if (state_ == ControllerState::safe_stop) break;
+        if (in.now_s >= intercept_.time_s - settings_.catch_window_s) state_ = ControllerState::catching;
+        if (in.now_s > intercept_.time_s + settings_.catch_window_s) {
+          begin_retreat(in.now_s);
+          q_request = cmd_.q;
+          break;
+        }
+        if (!follow_plan(in.now_s, q_request)) enter_fault(FaultReason::plan_invalid);
+        break;
+      }
+      case ControllerState::retreating: {
+        const S f_raw = (in.now_s + dt - retreat_t0_) / settings_.retreat_duration_s;
+        const S f = f_raw < S(0) ? S(0) : (f_raw > S(1) ? S(1) : f_raw);
+        // minimum-jerk blend s(f) = 10 f^3 - 15 f^4 + 6 f^5
+        const S b = f * f * f * (S(10) - S(15) * f + S(6) * f * f);
+        q_request = retreat_from_ + b * (settings_.q_home - retreat_from_);
+        if (f >= S(1) && (cmd_.q - settings_.q_home).cwiseAbs().maxCoeff() < S(1e-3)) {
+          state_ = ControllerState::finished;
+        }
+        break;
+      }
+      case ControllerState::finished:
+        q_request = settings_.q_home;
+        break;
+      case ControllerState::safe_stop:
+        break;
+    }
+    emit(in, q_request, out);
+  }
+
+  [[nodiscard]] ControllerState state() const noexcept { return state_; }
+  [[nodiscard]] FaultReason fault() const noexcept { return fault_; }
+  [[nodiscard]] const ControllerStats& stats() const noexcept { return stats_; }
+  [[nodiscard]] const PlanT& plan() const noexcept { return plan_; }
+  [[nodiscard]] const Intercept<S>& intercept() const noexcept { return intercept_; }
+  [[nodiscard]] bool has_intercept() const noexcept { return have_intercept_; }
+  [[nodiscard]] const belief::BallTrackerData<S>& tracker() const noexcept { return tracker_; }
+  [[nodiscard]] const BeliefT& prior_belief() const noexcept { return prior_; }
+  [[nodiscard]] S last_max_kl() const noexcept { return last_max_kl_; }
+  [[nodiscard]] const ControllerSettings<S>& settings() const noexcept { return settings_; }
+
+ private:
+  void enter_fault(FaultReason r) noexcept {
+    if (state_ == ControllerState::safe_stop) return;
+    state_ = ControllerState::safe_stop;
+    fault_ = r;
+  }
+
+  void check_inputs(const TickInput<S>& in) noexcept {
+    if (!all_finite(in.q) || !all_finite(in.qd) || !is_finite(in.now_s) || !is_finite(in.joint_stamp_s)) {
+      enter_fault(FaultReason::non_finite_joint_state);
+      return;
+    }
+    if (in.arm_fault) {
+      enter_fault(FaultReason::arm_fault);
+      return;
+    }
+    if (!in.joint_ok) {
+      enter_fault(FaultReason::stale_joint_state);
+      return;
+    }
+    if (in.joint_stamp_s > last_joint_stamp_s_) {
+      last_joint_stamp_s_ = in.joint_stamp_s;
+      joint_stamp_age_s_ = S(0);
+    } else {
+      joint_stamp_age_s_ += settings_.control_period_s;
+      if (joint_stamp_age_s_ > settings_.joint_stale_s) enter_fault(FaultReason::stale_joint_state);
+    }
+  }
+
+  // The ball matters while planning and executing before the catch window.
+  void check_ball_freshness(const TickInput<S>& in) noexcept {
+    const bool matters = state_ == ControllerState::planning || state_ == ControllerState::executing ||
+                         state_ == ControllerState::adjusting;
+    if (!matters) return;
+    if (have_intercept_ && in.now_s >= intercept_.time_s - settings_.catch_window_s - settings_.ball_stale_s)
+      return;  // the hand may occlude the ball near the catch: the plan is committed by now
+    if (in.ball_sensor_error || (have_obs_ && in.now_s - last_obs_s_ > settings_.ball_stale_s))
+      enter_fault(FaultReason::stale_ball_sensor);
+  }
+
+  // Predict the belief on the knots t0 + k (t_intercept - t0)/T.
+  [[nodiscard]] bool predict(S t0_s, S t_end_s, BeliefT& out) noexcept {
+    const S dt_plan = (t_end_s - t0_s) / S(T);
+    if (!(dt_plan > S(0))) return false;
+    return belief::predict_belief(tracker_model_, tracker_, t0_s, dt_plan, out) == belief::PredictionStatus::ok;
+  }
+
+  void start_first_plan(S now_s) noexcept {
+    Intercept<S> ic;
+    if (settings_.method == Method::oracle && oracle_set_) {
+      ic = oracle_;
+    } else {
+      const Vec3<S> p = tracker_.x.template head<3>();
+      const Vec3<S> v = tracker_.x.template tail<3>();
+      ic = choose_intercept(intercept_settings_, tracker_model_.ball, p, v, tracker_.t_s, now_s);
+    }
+    if (!ic.found) return;  // keep tracking; the ball may still come into reach
+    const S lead = settings_.control_period_s * S(settings_.plan_max_ticks);
+    const S t0 = now_s + lead;
+    if (ic.time_s - t0 < settings_.min_horizon_s) return;
+    BeliefT b;
+    if (!predict(t0, ic.time_s, b)) return;
+    if (settings_.method == Method::oracle) {
+      // the oracle plans on the truth: a belief whose means are the true point (covariances kept)
+      for (auto& g : b.steps) g.mean = ic.point_m;
+    }
+    intercept_ = ic;
+    have_intercept_ = true;
+    prior_ = b;
+    next_plan_t0_ = t0;
+    planning_ticks_ = 0;
+    const PlannerStatus ps = planner_.begin(hold_q_, JV::Zero(), t0, b, ic, SolveKind::cold);
+    if (ps == PlannerStatus::failed) {
+      enter_fault(FaultReason::solver_failure);
+      return;
+    }
+    state_ = ControllerState::planning;
+  }
+
+  // The method-specific reaction while executing (bounded: one planner call per tick).
+  void react(S now_s, bool new_frame) noexcept {
+    const S dt = settings_.control_period_s;
+    if (replanning_) {
+      ++stats_.planner_iterations;
+      const PlannerStatus ps = planner_.iterate(settings_.method == Method::warm_start_mpc ? 1
+                                                                                           : settings_.plan_iterations_per_tick);
+      ++replan_ticks_;
+      const bool budget_done = settings_.method == Method::warm_start_mpc && replan_ticks_ >= settings_.warm_iterations;
+      if (ps == PlannerStatus::failed) {
+        replanning_ = false;  // keep executing the previous plan; a failed re-plan is not a fault
+      } else if (ps == PlannerStatus::ready || budget_done || now_s + dt >= replan_t0_ ||
+                 replan_ticks_ >= settings_.plan_max_ticks) {
+        PlanT candidate;
+        if (planner_.export_plan(candidate) && plan_is_finite(candidate) && now_s + dt <= candidate.end_s()) {
+          plan_ = candidate;
+          prior_ = replan_belief_;
+          intercept_ = replan_intercept_;
+          ++stats_.replans;
+          state_ = ControllerState::adjusting;
+        }
+        replanning_ = false;
+      }
+      return;
+    }
+    if (!new_frame || settings_.method == Method::oracle) return;
+    if (tracker_.state != belief::TrackState::tracking) return;
+    // The intercept time is kept; its point follows the posterior at that time.
+    const Vec3<S> p = tracker_.x.template head<3>();
+    const Vec3<S> v = tracker_.x.template tail<3>();
+    Intercept<S> ic = predict_at(tracker_model_.ball, p, v, tracker_.t_s, intercept_.time_s);
+    if (!ic.found) return;
+    const S remaining = intercept_.time_s - now_s;
+    if (remaining < settings_.min_horizon_s) return;
+    BeliefT posterior;
+    if (!predict(plan_.t0_s, intercept_.time_s, posterior)) return;
+    last_max_kl_ = max_kl(posterior);
+    const bool triggered = last_max_kl_ > settings_.kl_threshold;
+    if (triggered) ++stats_.kl_triggers;
+    switch (settings_.method) {
+      case Method::oracle:
+        return;
+      case Method::retro_paper:
+      case Method::retro_sensitivity: {
+        if (!triggered) return;
+        const PlannerStatus ps = planner_.adjust(settings_.method, posterior, ic, now_s, plan_);
+        if (ps == PlannerStatus::ready && plan_is_finite(plan_)) {
+          ++stats_.adjustments;
+          prior_ = posterior;  // the posterior becomes the new prior
+          intercept_ = ic;
+          state_ = ControllerState::adjusting;
+        } else if (ps == PlannerStatus::failed && !plan_is_finite(plan_)) {
+          enter_fault(FaultReason::plan_invalid);
+        }
+        return;
+      }
+      case Method::multi_run_ddp:
+      case Method::warm_start_mpc: {
+        if (settings_.method == Method::multi_run_ddp && !triggered) return;
+        // New solve from the commanded state a few ticks ahead (its plan starts there).
+        const int lead_ticks = settings_.method == Method::warm_start_mpc ? settings_.warm_iterations + 1
+                                                                          : settings_.plan_max_ticks;
+        const S t0 = now_s + dt * S(lead_ticks);
+        if (intercept_.time_s - t0 < settings_.min_horizon_s) return;
+        PlanSample<S, NX, NU> s0;
+        if (!sample_plan(plan_, t0, s0)) return;
+        if (!predict(t0, intercept_.time_s, replan_belief_)) return;
+        replan_intercept_ = ic;
+        replan_t0_ = t0;
+        replan_ticks_ = 0;
+        const SolveKind kind = settings_.method == Method::warm_start_mpc ? SolveKind::warm : SolveKind::cold;
+        const PlannerStatus ps = planner_.begin(s0.q_ref, s0.qd_ref, t0, replan_belief_, ic, kind);
+        replanning_ = ps != PlannerStatus::failed;
+        return;
+      }
+    }
+  }
+
+  [[nodiscard]] S max_kl(const BeliefT& posterior) const noexcept {
+    S best = S(0);
+    for (int k = 0; k <= T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const S v = belief_kl(posterior.steps[i], prior_.steps[i]);
+      if (v > best) best = v;
+    }
+    return best;
+  }
+
+  // KL(post || prior) of two 3-D Gaussians (closed form; non-positive-definite input gives 0).
+  [[nodiscard]] static S belief_kl(const belief::Gaussian3<S>& post, const belief::Gaussian3<S>& prior) noexcept {
+    const Eigen::LLT<Mat3<S>> lp(prior.covariance);
+    const Eigen::LLT<Mat3<S>> lq(post.covariance);
+    if (lp.info() != Eigen::Success || lq.info() != Eigen::Success) return S(0);
+    const Mat3<S> a = lp.solve(post.covariance);
+    const Vec3<S> d = prior.mean - post.mean;
+    const Vec3<S> ad = lp.solve(d);
+    const Mat3<S> Lp = lp.matrixL();
+    const Mat3<S> Lq = lq.matrixL();
+    using std::log;
+    S logdet = S(0);
+    for (int i = 0; i < 3; ++i) logdet += S(2) * (log(Lp(i, i)) - log(Lq(i, i)));
+    const S kl = S(0.5) * (a.trace() + d.dot(ad) - S(3) + logdet);
+    return is_finite(kl) && kl > S(0) ? kl : S(0);
+  }
+
+  // Sample the plan at now_s (the time the commanded state cmd_ belongs to), apply the DDP feedback law
+  // to the commanded state and integrate it over one period into the next commanded position.
+  [[nodiscard]] bool follow_plan(S now_s, JV& q_request) noexcept {
+    const S dt = settings_.control_period_s;
+    PlanSample<S, NX, NU> s;
+    if (!sample_plan(plan_, now_s, s)) return false;
+    if (s.phase == PlanPhase::before_start) {
+      q_request = s.q_ref;
+      return all_finite(q_request);
+    }
+    if (s.phase == PlanPhase::after_end) {
+      // brake to standstill at half the acceleration limit
+      JV qd_next = cmd_.qd;
+      for (int i = 0; i < 7; ++i) {
+        const S dv = S(0.5) * settings_.limits.qdd_max(i) * dt;
+        qd_next(i) = qd_next(i) > dv ? qd_next(i) - dv : (qd_next(i) < -dv ? qd_next(i) + dv : S(0));
+      }
+      q_request = cmd_.q + dt * qd_next;
+      return all_finite(q_request);
+    }
+    Vec<S, NX> x_cmd = planner_.state_of(cmd_.q, cmd_.qd, Vec3<S>::Zero());
+    if constexpr (NX == 13) x_cmd.template segment<3>(10) = s.x_ref.template segment<3>(10);
+    Vec<S, NU> u;
+    if (!apply_feedback(s, x_cmd, u)) u = s.u_ff;
+    if (plan_.form == PlanForm::acceleration) {
+      q_request = cmd_.q + dt * cmd_.qd + (S(0.5) * dt * dt) * u.template head<7>();
+    } else if (plan_.form == PlanForm::velocity) {
+      q_request = cmd_.q + dt * u.template head<7>();
+    } else {
+      q_request = s.q_ref + dt * s.qd_ref;  // torque plans: follow the planned joint path
+    }
+    return all_finite(q_request);
+  }
+
+  void begin_retreat(S now_s) noexcept {
+    state_ = ControllerState::retreating;
+    retreat_t0_ = now_s;
+    retreat_from_ = cmd_.q;
+  }
+
+  // Limit the request, run the inner law, write the output.
+  void emit(const TickInput<S>& in, const JV& q_request, TickOutput<S>& out) noexcept {
+    const S dt = settings_.control_period_s;
+    JV q_out;
+    CommandLimitStatus ls;
+    if (state_ == ControllerState::safe_stop) {
+      // decelerate to standstill under the limits (the request is "no request")
+      JV nan_request = JV::Constant(std::numeric_limits<S>::quiet_NaN());
+      ls = clamp_position_command(settings_.limits, dt, nan_request, cmd_, q_out);
+      out.request_quick_stop = true;
+    } else {
+      ls = clamp_position_command(settings_.limits, dt, q_request, cmd_, q_out);
+      out.request_quick_stop = false;
+    }
+    if (ls == CommandLimitStatus::clamped) {
+      out.limit_active = true;
+      ++stats_.limit_ticks;
+    }
+    out.q_cmd = cmd_.q;
+    out.qd_cmd = cmd_.qd;
+    if (settings_.command_interface == CommandInterface::position) {
+      out.value = q_out;
+    } else {
+      JV tau;
+      const TrackingStatus ts = all_finite(in.q) && all_finite(in.qd)
+                                    ? computed_torque(model_, data_, settings_.tracking, cmd_.q, cmd_.qd, cmd_.qdd,
+                                                      in.q, in.qd, tau)
+                                    : TrackingStatus::non_finite_input;
+      if (ts != TrackingStatus::ok) {
+        tau = tau_prev_;  // ramp from the previous torque (the limits keep it admissible)
+        enter_fault(FaultReason::tracking_law_failure);
+        out.request_quick_stop = true;
+      }
+      JV tau_out;
+      clamp_torque_command(settings_.limits, dt, tau, tau_prev_, tau_out);
+      out.value = tau_out;
+    }
+    out.state = state_;
+    out.fault = fault_;
+    out.finished = state_ == ControllerState::finished;
+  }
+
+  Planner& planner_;
+  const ArmModelT& model_;
+  ArmDataT& data_;
+  ControllerSettings<S> settings_{};
+  InterceptSettings<S> intercept_settings_{};
+  belief::BallTrackerModel<S> tracker_model_{};
+  belief::BallTrackerData<S> tracker_{};
+
+  ControllerState state_ = ControllerState::idle;
+  FaultReason fault_ = FaultReason::none;
+  ControllerStats stats_{};
+  PlanT plan_{};
+  BeliefT prior_{};
+  BeliefT replan_belief_{};
+  Intercept<S> intercept_{};
+  Intercept<S> replan_intercept_{};
+  Intercept<S> oracle_{};
+  CommandState<S> cmd_{};
+  JV tau_prev_ = JV::Zero();
+  JV hold_q_ = JV::Zero();
+  JV retreat_from_ = JV::Zero();
+  S retreat_t0_ = S(0);
+  S track_start_s_ = S(0);
+  S next_plan_t0_ = S(0);
+  S replan_t0_ = S(0);
+  S last_obs_s_ = S(0);
+  S last_joint_stamp_s_ = S(0);
+  S joint_stamp_age_s_ = S(0);
+  S last_max_kl_ = S(0);
+  int fused_since_start_ = 0;
+  int planning_ticks_ = 0;
+  int replan_ticks_ = 0;
+  bool started_ = false;
+  bool replanning_ = false;
+  bool oracle_set_ = false;
+  bool have_intercept_ = false;
+  bool have_obs_ = false;
+};
+
+}  // namespace retro::control

@@ -1,0 +1,299 @@
+#pragma once
+// DdpCatchPlanner: the CatchPlanner (catching_controller.hpp) built on the DDP solver (retro::ddp), the
+// catch problem (catch_problem.hpp) and the RETRO adjustment (retro::adjust).
+//
+//   begin(q, qd, t0, belief, intercept, cold|warm)  dt = (t_intercept - t0)/T, target = the belief mean
+//       at the intercept knot, hand velocity = hand_velocity_fraction * ball velocity (clamped in norm);
+//       cold: zero accelerations as the initial guess (the paper's "from scratch");
+//       warm: the previous plan's accelerations re-timed onto the new knots (time interpolation), so
+//       that a moved intercept time stretches or shrinks the plan rather than shifting it.
+//   iterate(n)        ddp::iterate, at most n backward/forward passes (the time slice)
+//   export_plan(p)    the solution as a 1 kHz plan, and the adjustment's Nominal (linearisation, task
+//                     points and Jacobians, target weight at the intercept knot) + sensitivity cache
+//   adjust(method, posterior, ...)   RETRO paper form (paper_adjust) or sensitivity form
+//                     (sensitivity_adjust) against the prior of the last export/adjust, committed with
+//                     commit_adjustment (the posterior becomes the prior), applied to the plan
+// Memory: everything lives in the object (about 1 MB for T = 50); construct it once (static storage or
+// the heap at initialisation), never on a real-time stack.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "retro/adjust/adjustment.hpp"
+#include "retro/adjust/commit.hpp"
+#include "retro/adjust/nominal.hpp"
+#include "retro/adjust/paper_form.hpp"
+#include "retro/adjust/sensitivity_form.hpp"
+#include "retro/belief/belief_trajectory.hpp"
+#include "retro/control/catch_problem.hpp"
+#include "retro/control/catching_controller.hpp"
+#include "retro/control/plan.hpp"
+#include "retro/ddp/settings.hpp"
+#include "retro/ddp/solution.hpp"
+#include "retro/ddp/solver.hpp"
+#include "retro/ddp/workspace.hpp"
+#include "retro/model/arm_model.hpp"
+#include "retro/model/kinematics.hpp"
+
+namespace retro::control {
+
+template <typename S>
+[[nodiscard]] inline adjust::PaperSettings<S> default_paper_settings() noexcept {
+  adjust::PaperSettings<S> p;
+  p.metric = adjust::ControlMetric::q_uu;
+  return p;
+}
+
+template <typename S>
+[[nodiscard]] inline ddp::Settings<S> default_catch_ddp_settings() noexcept {
+  ddp::Settings<S> d;
+  d.max_iterations = 60;
+  d.stop_expected_reduction = S(1e-6);  // cost units: w_p/2 |e|^2 = 1e-6 at |e| = 10 um
+  return d;
+}
+
+template <typename S>
+struct PlannerSettings {
+  CatchCostWeights<S> weights{};
+  ddp::Settings<S> ddp = default_catch_ddp_settings<S>();
+  S hand_velocity_fraction = S(0.4);  // the hand moves with the ball at this fraction of its velocity
+  S hand_speed_max_m_s = S(1.5);      // m/s, cap on the wanted hand speed
+  // eta, p_min, step scale, metric. The metric is Q_uu (the one-step Newton metric), not the paper's
+  // R = l_uu: with R = l_uu the HJB law -R^-1 B^T dV/dx ignores the value curvature and overshoots by
+  // the ratio |f_u^T V_xx f_u| / |l_uu| (about 1e3 here); measured in tests/control (docs/controller.md).
+  adjust::PaperSettings<S> paper = default_paper_settings<S>();
+};
+
+template <typename S, int T>
+class DdpCatchPlanner {
+ public:
+  using Scalar = S;
+  static constexpr int NX = CatchProblem<S>::NX;
+  static constexpr int NU = CatchProblem<S>::NU;
+  static constexpr int kHorizon = T;
+  using Problem = CatchProblem<S>;
+  using PlanT = Plan<S, NX, NU, T>;
+  using BeliefT = belief::BeliefTrajectory<S, T>;
+
+  explicit DdpCatchPlanner(const model::ArmModel<S>& model) noexcept : model_(model) {
+    problem_.model = &model_;
+    configure(PlannerSettings<S>{});
+  }
+
+  void configure(const PlannerSettings<S>& s) noexcept {
+    settings_ = s;
+    problem_.weights = s.weights;
+    problem_.set_limits_from_model();
+  }
+
+  [[nodiscard]] const PlannerSettings<S>& settings() const noexcept { return settings_; }
+  [[nodiscard]] const ddp::Solution<Problem, T>& solution() const noexcept { return sol_; }
+  [[nodiscard]] const Problem& problem() const noexcept { return problem_; }
+  [[nodiscard]] const adjust::Nominal<S, NX, NU, T>& nominal() const noexcept { return nominal_; }
+  [[nodiscard]] adjust::AdjustStatus last_adjust_status() const noexcept { return last_adjust_; }
+  [[nodiscard]] ddp::SolverStatus last_solver_status() const noexcept { return sol_.status; }
+
+  PlannerStatus begin(const Vec<S, 7>& q, const Vec<S, 7>& qd, S t0_s, const BeliefT& belief,
+                      const Intercept<S>& ic, SolveKind kind) noexcept {
+    if (!all_finite(q) || !all_finite(qd) || !is_finite(t0_s) || !(belief.dt_s > S(0)) || !ic.found)
+      return PlannerStatus::failed;
+    const S dt_new = belief.dt_s;
+    problem_.dt_s = dt_new;
+    problem_.target_m = belief.steps[static_cast<std::size_t>(T)].mean;
+    Vec3<S> v = settings_.hand_velocity_fraction * ic.velocity_m_s;
+    const S n = v.norm();
+    if (n > settings_.hand_speed_max_m_s && n > S(0)) v *= settings_.hand_speed_max_m_s / n;
+    problem_.hand_velocity_m_s = v;
+    if (kind == SolveKind::warm && have_solution_) {
+      // re-time the previous accelerations onto the new knots
+      std::array<Vec<S, NU>, static_cast<std::size_t>(T)> us;
+      for (int k = 0; k < T; ++k) {
+        const S t = t0_s + (S(k) + S(0.5)) * dt_new;
+        S rel = (t - sol_t0_) / sol_dt_;
+        if (!is_finite(rel) || rel < S(0)) rel = S(0);
+        int j = static_cast<int>(rel);
+        if (j > T - 1) j = T - 1;
+        us[static_cast<std::size_t>(k)] = sol_.u_bar[static_cast<std::size_t>(j)];
+      }
+      ddp::warm_start(sol_, us);
+    } else {
+      ddp::cold_start(sol_, Vec<S, NU>::Zero().eval());
+    }
+    Vec<S, NX> x0;
+    x0.template head<7>() = q;
+    x0.template tail<7>() = qd;
+    const ddp::SolverStatus st = ddp::begin(problem_, settings_.ddp, work_, sol_, x0);
+    prior_candidate_ = belief;
+    t0_candidate_ = t0_s;
+    if (st == ddp::SolverStatus::in_progress) return PlannerStatus::in_progress;
+    return PlannerStatus::failed;
+  }
+
+  PlannerStatus iterate(int n) noexcept {
+    const ddp::SolverStatus st = ddp::iterate(problem_, settings_.ddp, work_, sol_, n < 1 ? 1 : n);
+    if (st == ddp::SolverStatus::in_progress) return PlannerStatus::in_progress;
+    return ddp::has_plan(st) ? PlannerStatus::ready : PlannerStatus::failed;
+  }
+
+  bool export_plan(PlanT& plan) noexcept {
+    if (!ddp::has_plan(sol_.status)) return false;
+    plan.form = PlanForm::acceleration;
+    plan.t0_s = t0_candidate_;
+    plan.dt_s = problem_.dt_s;
+    for (int k = 0; k <= T; ++k) plan.x[static_cast<std::size_t>(k)] = sol_.x_bar[static_cast<std::size_t>(k)];
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      plan.u[i] = sol_.u_bar[i];
+      plan.gain[i] = sol_.K[i];
+    }
+    plan.valid = plan_is_finite(plan);
+    if (!plan.valid) return false;
+    sol_t0_ = plan.t0_s;
+    sol_dt_ = plan.dt_s;
+    have_solution_ = true;
+    prior_ = prior_candidate_;
+    fill_nominal();
+    return true;
+  }
+
+  PlannerStatus adjust(Method method, const BeliefT& posterior, const Intercept<S>&, S now_s, PlanT& plan) noexcept {
+    if (!nominal_ready_ || !plan.valid) return PlannerStatus::failed;
+    const std::span<const belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> prior_span(prior_.steps);
+    const std::span<const belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> post_span(posterior.steps);
+    adjust::AdjustStatus st;
+    if (method == Method::retro_paper) {
+      st = adjust::paper_adjust(nominal_, prior_span, post_span, settings_.paper, paper_ws_, adjustment_);
+    } else {
+      if (!cache_.valid) {
+        last_adjust_ = adjust::AdjustStatus::not_prepared;
+        return PlannerStatus::failed;
+      }
+      st = adjust::sensitivity_adjust(nominal_, cache_, prior_span, post_span, sens_ws_, adjustment_);
+    }
+    last_adjust_ = st;
+    if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
+    // The past cannot change: the adjustment acts from the knot being executed on, with delta_x = 0
+    // there (the DDP feedback law absorbs the actual deviation). Sensitivity form: delta_u = dk + K
+    // delta_x along the forward sweep (its own closed loop); paper form: its open-loop delta_u.
+    S rel = (now_s - plan.t0_s) / plan.dt_s;
+    if (!is_finite(rel) || rel < S(0)) rel = S(0);
+    int k_now = static_cast<int>(rel);
+    if (k_now > T - 1) k_now = T - 1;
+    for (int t = 0; t <= T; ++t) {
+      const auto i = static_cast<std::size_t>(t);
+      if (t <= k_now) adjustment_.delta_x[i].setZero();
+      if (t < k_now && t < T) adjustment_.delta_u[i].setZero();
+    }
+    for (int t = k_now; t < T; ++t) {
+      const auto i = static_cast<std::size_t>(t);
+      if (method != Method::retro_paper) {
+        adjustment_.delta_u[i] = sens_ws_.dk[i];
+        adjustment_.delta_u[i].noalias() += nominal_.K[i] * adjustment_.delta_x[i];
+      }
+      adjustment_.delta_x[i + 1].noalias() = nominal_.f_x[i] * adjustment_.delta_x[i];
+      adjustment_.delta_x[i + 1].noalias() += nominal_.f_u[i] * adjustment_.delta_u[i];
+    }
+    const std::span<belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> prior_mut(prior_.steps);
+    st = adjust::commit_adjustment(nominal_, prior_mut, post_span, adjustment_);
+    last_adjust_ = st;
+    if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
+    // apply to the executing plan (clamped into the control box)
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      plan.u[i] = (plan.u[i] + adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
+    }
+    // the plan's states follow its (exact, linear) dynamics from x[0]
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      problem_.step(plan.x[i], plan.u[i], plan.x[i + 1]);
+    }
+    problem_.target_m = posterior.steps[static_cast<std::size_t>(T)].mean;
+    return PlannerStatus::ready;
+  }
+
+  [[nodiscard]] Vec<S, NX> state_of(const Vec<S, 7>& q, const Vec<S, 7>& qd, const Vec3<S>&) const noexcept {
+    Vec<S, NX> x;
+    x.template head<7>() = q;
+    x.template tail<7>() = qd;
+    return x;
+  }
+
+  // Total cost of a control sequence from x0 under a target (for regret; host side, not real time).
+  S cost_of(const Vec<S, NX>& x0, const std::array<Vec<S, NU>, static_cast<std::size_t>(T)>& us, S dt_s, const Vec3<S>& target,
+            const Vec3<S>& hand_velocity, S* control_cost = nullptr) noexcept {
+    Problem p = problem_;
+    p.dt_s = dt_s;
+    p.target_m = target;
+    p.hand_velocity_m_s = hand_velocity;
+    typename Problem::Data d;
+    Vec<S, NX> x = x0, xn;
+    S c = S(0), cu = S(0);
+    for (int k = 0; k < T; ++k) {
+      c += p.running(d, x, us[static_cast<std::size_t>(k)], k, xn);
+      cu += dt_s * S(0.5) * p.weights.acceleration * us[static_cast<std::size_t>(k)].squaredNorm();
+      x = xn;
+    }
+    c += p.terminal(d, x);
+    if (control_cost != nullptr) *control_cost = cu;
+    return c;
+  }
+
+ private:
+  void fill_nominal() noexcept {
+    nominal_ready_ = false;
+    typename Problem::Data d;
+    for (int k = 0; k <= T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      nominal_.x_bar[i] = sol_.x_bar[i];
+      Mat<S, 3, 7> J;
+      const Vec<S, 7> q = sol_.x_bar[i].template head<7>();
+      model::tcp_position_jacobian(model_, d.arm, q, J);
+      nominal_.task_point[i] = d.arm.tcp_position;
+      nominal_.task_jacobian[i].setZero();
+      nominal_.task_jacobian[i].template leftCols<7>() = J;
+      nominal_.target_weight[i].setZero();
+    }
+    nominal_.target_weight[static_cast<std::size_t>(T)].diagonal().setConstant(problem_.weights.position);
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      nominal_.u_bar[i] = sol_.u_bar[i];
+      nominal_.f_x[i] = sol_.f_x[i];
+      nominal_.f_u[i] = sol_.f_u[i];
+      nominal_.K[i] = sol_.K[i];
+      nominal_.Q_uu[i] = sol_.Q_uu[i];
+      nominal_.l_uu[i].setZero();
+      nominal_.l_uu[i].diagonal().setConstant(problem_.dt_s * problem_.weights.acceleration);
+      for (int r = 0; r < NU; ++r)
+        nominal_.u_free[i](r) = ((sol_.clamped[i] >> static_cast<unsigned>(r)) & 1u) != 0u ? S(0) : S(1);
+    }
+    nominal_.t0_s = sol_t0_;
+    nominal_.dt_s = problem_.dt_s;
+    ++nominal_.linearisation_revision;
+    ++nominal_.plan_revision;
+    nominal_ready_ = adjust::nominal_finite(nominal_);
+    cache_.valid = false;
+    if (nominal_ready_) (void)adjust::prepare_sensitivity(nominal_, cache_);
+  }
+
+  const model::ArmModel<S>& model_;
+  PlannerSettings<S> settings_{};
+  Problem problem_{};
+  ddp::Workspace<Problem, T> work_{};
+  ddp::Solution<Problem, T> sol_{};
+  adjust::Nominal<S, NX, NU, T> nominal_{};
+  adjust::SensitivityCache<S, NU, T> cache_{};
+  adjust::SensitivityWorkspace<S, NX, NU, T> sens_ws_{};
+  adjust::PaperWorkspace<S, NX, NU, T> paper_ws_{};
+  adjust::Adjustment<S, NX, NU, T> adjustment_{};
+  BeliefT prior_{};
+  BeliefT prior_candidate_{};
+  adjust::AdjustStatus last_adjust_ = adjust::AdjustStatus::ok;
+  S t0_candidate_ = S(0);
+  S sol_t0_ = S(0);
+  S sol_dt_ = S(0.01);
+  bool have_solution_ = false;
+  bool nominal_ready_ = false;
+};
+
+}  // namespace retro::control

@@ -1,0 +1,96 @@
+#pragma once
+// One simulated catch on the plant, shared by `retro sim` (and usable by `retro sweep` / `retro tune`):
+// the catch configuration (YAML, every field documented in host_tools/configs/default.yaml, defaults
+// built in), the closed-loop run through the lockstep runner, and the per-throw summary.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "retro/control/catching_controller.hpp"
+#include "retro/control/ddp_catch_planner.hpp"
+#include "retro/sim/ball_throw.hpp"
+#include "retro/sim/lockstep_runner.hpp"
+
+namespace retro::tools {
+
+inline constexpr int kCatchHorizon = 50;  // DDP knots of the catch plan (compile-time horizon T)
+
+struct CatchConfig {
+  control::ControllerSettings<double> controller{};
+  control::InterceptSettings<double> intercept{};
+  control::PlannerSettings<double> planner{};
+  belief::BallTrackerModel<double> tracker{};
+  sim::SimConfig sim{};
+  sim::BallThrow default_throw = default_catch_throw();
+  double duration_s = 2.5;  // s of simulated time per throw
+  std::uint64_t seed = 1;   // run seed (sensor noise) of the default throw
+
+  // The built-in throw of `retro sim` without a scenario: released at t = 0.1 s from (3, 0.1, 1.3) m,
+  // aimed (without drag) at (0.5, 0, 0.55) m in 0.9 s.
+  static sim::BallThrow default_catch_throw();
+};
+
+// The built-in defaults (what default.yaml documents).
+[[nodiscard]] CatchConfig default_catch_config();
+
+// Parse YAML text over `out` (fields not given keep their value). Empty on success, else
+// "<source>:<line>:<column>: <field>: <problem>".
+[[nodiscard]] std::string parse_catch_config(const std::string& text, const std::string& source, CatchConfig& out);
+[[nodiscard]] std::string load_catch_config(const std::string& path, CatchConfig& out);
+
+[[nodiscard]] std::optional<control::Method> parse_method(const std::string& name);
+
+// The true intercept for the oracle: the controller's intercept rule applied to the exact ball state
+// (release position and velocity, integrated by the same drag model) at the time tracking starts.
+[[nodiscard]] control::Intercept<double> true_intercept(const CatchConfig& cfg, const sim::BallThrow& t);
+
+struct TraceRow {
+  double t_s = 0;
+  int state = 0;
+  double tick_us = 0;
+  Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();      // measured (plant), rad
+  Eigen::Matrix<double, 7, 1> q_cmd = Eigen::Matrix<double, 7, 1>::Zero();  // commanded, rad
+  Eigen::Vector3d tcp = Eigen::Vector3d::Zero();        // m (plant truth)
+  Eigen::Vector3d ball = Eigen::Vector3d::Zero();       // m (plant truth)
+  int ball_phase = 0;
+  bool has_intercept = false;
+  Eigen::Vector3d intercept = Eigen::Vector3d::Zero();  // m, the controller's current intercept point
+  double intercept_t_s = 0;
+  double max_kl = 0;
+};
+
+struct ThrowSummary {
+  std::string scenario;
+  std::string method;
+  bool caught = false;
+  double miss_distance_m = 0;    // closest TCP-to-ball distance while the ball flew (plant truth)
+  double intercept_time_s = 0;   // the controller's final intercept time (0 if none)
+  std::uint32_t adjustments = 0;
+  std::uint32_t replans = 0;
+  double tick_us_median = 0;
+  double tick_us_max = 0;
+  double compute_ms_total = 0;   // sum of all tick compute times
+  std::optional<double> regret;  // cost - oracle cost (same cost function), when the oracle was run
+  std::optional<double> control_cost_difference;
+  double cost = 0;               // executed cost under the true target (see run_catch)
+  double control_cost = 0;       // its control-effort part
+  std::string status;            // how the run ended (runner status, or the controller fault)
+  std::string controller_state;  // the controller's final state
+  double relative_speed_mps = 0; // ball speed relative to the TCP at the closest approach
+};
+
+// One closed-loop throw. Cost: J = integral of r/2 |qdd_cmd|^2 dt over the run up to the intercept
+// time (the control effort, control_cost) + the catch problem's terminal cost on the measured joint
+// state at the controller's intercept time against the TRUE ball position and hand velocity then.
+// `trace` (optional) receives one row per tick. Never throws for bad input: status says what failed.
+ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
+                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace);
+
+// CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
+[[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);
+// PNG through gnuplot (ball path, predicted intercepts, TCP path, joints); temp file then rename.
+[[nodiscard]] std::string write_trace_plot(const std::string& png_path, const std::vector<TraceRow>& rows,
+                                           const ThrowSummary& summary);
+
+}  // namespace retro::tools

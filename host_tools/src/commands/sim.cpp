@@ -1,0 +1,186 @@
+// `retro sim`: simulated catches on the CVODE plant with the catching controller.
+//
+//   retro sim                                   the built-in default throw and config (the README's main job)
+//   retro sim --method oracle --config my.yaml  another method / config (defaults: host_tools/configs/default.yaml)
+//   retro sim --scenario throws.yaml --json     every throw of a scenario file, one JSON line each
+//   retro sim --random 20 --seed 3              20 randomized reachable throws (the plant's distribution)
+//   retro sim --plot out/catch.png --trace out/catch.csv
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "retro/sim/scenario.hpp"
+#include "retro/sim/sim_random.hpp"
+#include "retro_tools/catch_sim.hpp"
+#include "retro_tools/command.hpp"
+
+namespace {
+
+using retro::tools::ThrowSummary;
+
+nlohmann::json to_json(const ThrowSummary& s) {
+  nlohmann::json j;
+  j["scenario"] = s.scenario;
+  j["method"] = s.method;
+  j["caught"] = s.caught;
+  j["miss_distance_m"] = s.miss_distance_m;
+  j["intercept_time_s"] = s.intercept_time_s;
+  j["adjustments"] = s.adjustments;
+  j["replans"] = s.replans;
+  j["tick_us_median"] = s.tick_us_median;
+  j["tick_us_max"] = s.tick_us_max;
+  j["compute_ms_total"] = s.compute_ms_total;
+  j["regret"] = s.regret ? nlohmann::json(*s.regret) : nlohmann::json(nullptr);
+  j["control_cost_difference"] =
+      s.control_cost_difference ? nlohmann::json(*s.control_cost_difference) : nlohmann::json(nullptr);
+  j["cost"] = s.cost;
+  j["control_cost"] = s.control_cost;
+  j["relative_speed_mps"] = s.relative_speed_mps;
+  j["controller_state"] = s.controller_state;
+  j["status"] = s.status;
+  return j;
+}
+
+void print_human(const ThrowSummary& s) {
+  std::printf("%-24s %-18s %-10s miss %6.1f mm  rel. speed %4.2f m/s  intercept %.3f s  adjustments %u  replans %u\n",
+              s.scenario.c_str(), s.method.c_str(), s.caught ? "CAUGHT" : "missed", s.miss_distance_m * 1e3,
+              s.relative_speed_mps, s.intercept_time_s, s.adjustments, s.replans);
+  std::printf("%-24s tick compute: median %.1f us, worst %.1f us; total %.2f ms; status %s", "", s.tick_us_median,
+              s.tick_us_max, s.compute_ms_total, s.status.c_str());
+  if (s.regret) std::printf("; regret %.4g, control-cost difference %.4g", *s.regret, *s.control_cost_difference);
+  std::printf("\n");
+}
+
+int run_sim(int argc, char** argv) {
+  CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
+  std::string config_path, scenario_path, trace_path, plot_path, method_name;
+  bool json = false, regret = false;
+  int random_throws = 0;
+  std::uint64_t seed = 0;
+  bool seed_given = false;
+  app.add_option("--config", config_path, "YAML config (defaults: host_tools/configs/default.yaml, built in)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--method", method_name,
+                 "oracle | multi_run_ddp | warm_start_mpc | retro_paper | retro_sensitivity (default: the config's)");
+  app.add_option("--scenario", scenario_path, "scenario file with one or more throws (docs/scenarios.md)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--random", random_throws, "simulate N randomized reachable throws (the plant's distribution)")
+      ->check(CLI::Range(1, 100000));
+  auto* seed_opt = app.add_option("--seed", seed, "run seed (default: the config's / the scenario's)");
+  app.add_option("--trace", trace_path, "write a per-tick CSV trace of the (first) throw");
+  app.add_option("--plot", plot_path, "write a PNG plot of the (first) throw (gnuplot)");
+  app.add_flag("--json", json, "print one JSON summary line per throw");
+  app.add_flag("--regret", regret, "also run the oracle on each throw and report regret");
+  CLI11_PARSE(app, argc, argv);
+  seed_given = seed_opt->count() > 0;
+  if (!scenario_path.empty() && random_throws > 0) {
+    std::fprintf(stderr, "retro sim: --scenario and --random exclude each other\n");
+    return 1;
+  }
+
+  retro::tools::CatchConfig cfg = retro::tools::default_catch_config();
+  if (!config_path.empty()) {
+    const std::string err = retro::tools::load_catch_config(config_path, cfg);
+    if (!err.empty()) {
+      std::fprintf(stderr, "retro sim: %s\n", err.c_str());
+      return 1;
+    }
+  }
+  retro::control::Method method = cfg.controller.method;
+  if (!method_name.empty()) {
+    const auto m = retro::tools::parse_method(method_name);
+    if (!m) {
+      std::fprintf(stderr,
+                   "retro sim: --method: unknown method '%s' (oracle, multi_run_ddp, warm_start_mpc, retro_paper, "
+                   "retro_sensitivity)\n",
+                   method_name.c_str());
+      return 1;
+    }
+    method = *m;
+  }
+
+  struct Job {
+    std::string name;
+    retro::sim::BallThrow ball_throw;
+    std::uint64_t seed;
+  };
+  std::vector<Job> jobs;
+  if (!scenario_path.empty()) {
+    retro::sim::Scenario sc;
+    const std::string err = retro::sim::load_scenario(scenario_path, sc);
+    if (!err.empty()) {
+      std::fprintf(stderr, "retro sim: %s\n", err.c_str());
+      return 1;
+    }
+    cfg.sim = sc.apply(cfg.sim);
+    cfg.duration_s = sc.duration_s;
+    if (seed_given) sc.seed = seed;
+    for (std::size_t i = 0; i < sc.throws.size(); ++i)
+      jobs.push_back({sc.throws.size() > 1 ? sc.name + "#" + std::to_string(i) : sc.name, sc.throws[i],
+                      sc.run_seed(i)});
+  } else if (random_throws > 0) {
+    const std::uint64_t base = seed_given ? seed : cfg.seed;
+    retro::sim::SimRandom rng(base);
+    const retro::sim::ThrowDistribution dist;
+    for (int i = 0; i < random_throws; ++i)
+      jobs.push_back({"random#" + std::to_string(i), retro::sim::sample_throw(dist, cfg.sim.plant.ball, rng),
+                      base + static_cast<std::uint64_t>(i)});
+  } else {
+    jobs.push_back({"default", cfg.default_throw, seed_given ? seed : cfg.seed});
+  }
+
+  int caught = 0;
+  int failures = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    std::vector<retro::tools::TraceRow> trace;
+    const bool want_trace = i == 0 && (!trace_path.empty() || !plot_path.empty());
+    ThrowSummary s = retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name,
+                                             want_trace ? &trace : nullptr);
+    if (regret || method == retro::control::Method::oracle) {
+      const ThrowSummary o = method == retro::control::Method::oracle
+                                 ? s
+                                 : retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed,
+                                                           retro::control::Method::oracle, jobs[i].name, nullptr);
+      s.regret = s.cost - o.cost;
+      s.control_cost_difference = s.control_cost - o.control_cost;
+    }
+    if (s.status.rfind("invalid_argument", 0) == 0) {
+      std::fprintf(stderr, "retro sim: %s: %s\n", jobs[i].name.c_str(), s.status.c_str());
+      return 1;
+    }
+    if (s.status.rfind("plant_failure", 0) == 0) ++failures;
+    if (s.caught) ++caught;
+    if (json) {
+      std::printf("%s\n", to_json(s).dump().c_str());
+    } else {
+      print_human(s);
+    }
+    std::fflush(stdout);
+    if (want_trace) {
+      if (!trace_path.empty()) {
+        const std::string err = retro::tools::write_trace_csv(trace_path, trace);
+        if (!err.empty()) {
+          std::fprintf(stderr, "retro sim: --trace: %s\n", err.c_str());
+          return 1;
+        }
+      }
+      if (!plot_path.empty()) {
+        const std::string err = retro::tools::write_trace_plot(plot_path, trace, s);
+        if (!err.empty()) {
+          std::fprintf(stderr, "retro sim: --plot: %s\n", err.c_str());
+          return 1;
+        }
+      }
+    }
+  }
+  if (!json && jobs.size() > 1)
+    std::printf("caught %d of %zu throws (%.1f%%)\n", caught, jobs.size(), 100.0 * caught / jobs.size());
+  return failures > 0 ? 2 : 0;
+}
+
+}  // namespace
+
+RETRO_TOOL_COMMAND(sim, "Simulate catches on the plant (method, config, scenario, trace, plot, JSON)", run_sim)
