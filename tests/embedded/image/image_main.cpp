@@ -2,6 +2,7 @@
 // over semihosting. RETRO_IMAGE_SCALAR (double or float) is set per image by CMakeLists.txt.
 #include <cstddef>
 
+#include "footprint.hpp"
 #include "program.hpp"
 #include "semihosting.hpp"
 
@@ -22,6 +23,14 @@ extern "C" int retro_image_main() {
   report.comment("retro embedded image (Cortex-M7, qemu mps2-an500), scalar " RETRO_IMAGE_SCALAR_NAME);
   const int status = retro::embedded::run_program<RETRO_IMAGE_SCALAR>(report, g_state);
   report.comment_integer("sizeof_program_state_bytes", static_cast<long>(sizeof(g_state)));
+  using retro::embedded::kSolverBytes;
+  using S = RETRO_IMAGE_SCALAR;
+  report.comment_integer("ddp_bytes_torque_form_T10", static_cast<long>(kSolverBytes<S, 14, 7, 10>));
+  report.comment_integer("ddp_bytes_torque_form_T20", static_cast<long>(kSolverBytes<S, 14, 7, 20>));
+  report.comment_integer("ddp_bytes_paper_form_T10", static_cast<long>(kSolverBytes<S, 13, 7, 10>));
+  report.comment_integer("ddp_bytes_paper_form_T20", static_cast<long>(kSolverBytes<S, 13, 7, 20>));
+  report.comment_integer("adjust_bytes_T10", static_cast<long>(retro::embedded::kAdjustBytes<S, 10>));
+  report.comment_integer("adjust_bytes_T20", static_cast<long>(retro::embedded::kAdjustBytes<S, 20>));
   report.comment_integer("stack_high_water_bytes", static_cast<long>(retro_stack_high_water_bytes()));
   return status;
 }
