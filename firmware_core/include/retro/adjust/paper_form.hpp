@@ -134,7 +134,8 @@ template <typename Scalar, int NX, int NU, int T>
       gamma /= a_sum;
       a_sum = Scalar(1);
     }
-    if (!is_finite(ws.log_z[i]) || !all_finite(ws.dV_dx[i])) return fail(AdjustStatus::desirability_diverged);
+    if (!is_finite(ws.log_z[i])) return fail(AdjustStatus::desirability_diverged);
+    if (!all_finite(ws.dV_dx[i])) return fail(AdjustStatus::invalid_input);  // a non-finite f_x
   }
   for (std::size_t t = 0; t <= kT; ++t) {
     ws.delta_v[t] = -eta * ws.log_z[t];
@@ -160,7 +161,9 @@ AdjustStatus paper_adjust(const Nominal<Scalar, NX, NU, T>& n, BeliefArg<Scalar,
     return st;
   };
   if (!detail::paper_settings_valid(settings)) return fail(AdjustStatus::invalid_settings);
-  if (!nominal_finite(n)) return fail(AdjustStatus::invalid_input);
+  // The nominal is not scanned here (O(T NX^2) checks would cost as much as the adjustment): a
+  // non-finite entry propagates into dL, the gradients or delta_u, which are all checked.
+  if (!is_finite(n.dt_s)) return fail(AdjustStatus::invalid_input);
   AdjustStatus st = detail::belief_terms(n, prior, posterior, settings.p_min, ws);
   if (st != AdjustStatus::ok) return fail(st);
   st = solve_desirability(n, settings.eta, ws);

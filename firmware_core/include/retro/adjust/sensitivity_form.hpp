@@ -74,7 +74,8 @@ AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n
     return st;
   };
   if (!cache.valid || cache.linearisation_revision != n.linearisation_revision) return fail(AdjustStatus::not_prepared);
-  if (!nominal_finite(n)) return fail(AdjustStatus::invalid_input);
+  // The nominal was checked by prepare_sensitivity for this linearisation; the plan part (task points,
+  // weights) enters only through v and delta_u, which are checked below.
   constexpr auto kT = static_cast<std::size_t>(T);
   for (std::size_t t = 0; t <= kT; ++t)
     if (!all_finite(d[t])) return fail(AdjustStatus::invalid_input);
