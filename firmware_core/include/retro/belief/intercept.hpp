@@ -68,6 +68,7 @@ enum class InterceptStatus : std::uint8_t {
   no_track,          // the tracker is not tracking
   invalid_argument,  // non-finite now, bad settings
   numerical,
+  ik_infeasible,     // verify_intercept_ik: the chosen point failed the inverse-kinematics check
 };
 
 [[nodiscard]] constexpr const char* to_string(InterceptStatus s) noexcept {
@@ -77,6 +78,7 @@ enum class InterceptStatus : std::uint8_t {
     case InterceptStatus::no_track: return "no_track";
     case InterceptStatus::invalid_argument: return "invalid_argument";
     case InterceptStatus::numerical: return "numerical";
+    case InterceptStatus::ik_infeasible: return "ik_infeasible";
   }
   return "unknown";
 }
