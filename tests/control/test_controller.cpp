@@ -153,7 +153,9 @@ TEST_P(ControllerMethods, IdealArmReachesTheBall) {
     // (docs/controller.md reports their misses); they must still plan and never fault.
     const bool must_reach = GetParam() == Method::oracle || GetParam() == Method::warm_start_mpc ||
                             GetParam() == Method::retro_sensitivity;
-    if (must_reach) EXPECT_LT(r.miss_m, 0.04) << "throw " << i << " method " << control::to_string(GetParam());
+    if (must_reach) {
+      EXPECT_LT(r.miss_m, 0.04) << "throw " << i << " method " << control::to_string(GetParam());
+    }
     EXPECT_LT(r.miss_m, 1.0);
     EXPECT_NE(r.final_state, ControllerState::safe_stop) << control::to_string(w.ctrl->fault());
     EXPECT_GE(r.stats.plans, 1u);

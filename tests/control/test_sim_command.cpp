@@ -12,15 +12,15 @@
 
 namespace {
 
-struct Run {
+struct SimRun {
   int status = -1;
   std::string out;
 };
 
-Run run(const std::string& args) {
+SimRun run(const std::string& args) {
   const std::string cmd = std::string(RETRO_BIN) + " sim " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
-  Run r;
+  SimRun r;
   if (p == nullptr) return r;
   char buf[4096];
   while (std::fgets(buf, sizeof buf, p) != nullptr) r.out += buf;
@@ -35,7 +35,7 @@ TEST(SimCommand, MainJobCatchesAndWritesTraceAndPlot) {
   const std::string png = tmp("catch.png"), csv = tmp("catch.csv");
   std::remove(png.c_str());
   std::remove(csv.c_str());
-  const Run r = run("--json --plot " + png + " --trace " + csv);
+  const SimRun r = run("--json --plot " + png + " --trace " + csv);
   ASSERT_EQ(r.status, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out.substr(0, r.out.find('\n')));
   for (const char* key : {"scenario", "method", "caught", "miss_distance_m", "intercept_time_s", "adjustments",
@@ -59,8 +59,8 @@ TEST(SimCommand, MainJobCatchesAndWritesTraceAndPlot) {
 }
 
 TEST(SimCommand, DefaultConfigFileEqualsBuiltInDefaults) {
-  const Run a = run("--json");
-  const Run b = run("--json --config " + std::string(RETRO_SOURCE_DIR) + "/host_tools/configs/default.yaml");
+  const SimRun a = run("--json");
+  const SimRun b = run("--json --config " + std::string(RETRO_SOURCE_DIR) + "/host_tools/configs/default.yaml");
   ASSERT_EQ(a.status, 0) << a.out;
   ASSERT_EQ(b.status, 0) << b.out;
   auto ja = nlohmann::json::parse(a.out.substr(0, a.out.find('\n')));
@@ -77,7 +77,7 @@ TEST(SimCommand, BadInputNamesFileLineAndField) {
     std::ofstream f(cfg);
     f << "controller:\n  kl_threshold: -3\n";
   }
-  Run r = run("--config " + cfg);
+  SimRun r = run("--config " + cfg);
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.out.find(cfg + ":2:"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("controller.kl_threshold"), std::string::npos) << r.out;
