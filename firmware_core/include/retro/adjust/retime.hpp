@@ -30,8 +30,8 @@ enum class RetimeMode : std::uint8_t { preserve_path = 0, preserve_controls = 1 
 template <typename Scalar>
 struct RetimeReport {
   AdjustStatus status = AdjustStatus::ok;
-  Scalar dt_s = Scalar(0);    // the new knot spacing, s
-  Scalar sigma = Scalar(1);   // time compression (old remaining / new remaining)
+  Scalar dt_s = Scalar(0);    // the re-timed knot spacing, s
+  Scalar sigma = Scalar(1);   // time compression (old remaining / re-timed remaining)
 };
 
 // Re-times `in` into `out` (must be different objects). now_s in [in.t0_s, in.t0_s + T in.dt_s), new_end_s >

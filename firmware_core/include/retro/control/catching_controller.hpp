@@ -412,7 +412,7 @@ class CatchingController {
         const PlannerStatus ps = planner_.adjust(settings_.method, posterior, ic, now_s, plan_);
         if (ps == PlannerStatus::ready && plan_is_finite(plan_)) {
           ++stats_.adjustments;
-          prior_ = posterior;  // the posterior becomes the new prior
+          prior_ = posterior;  // the posterior becomes the next prior
           intercept_ = ic;
           state_ = ControllerState::adjusting;
         } else if (ps == PlannerStatus::failed && !plan_is_finite(plan_)) {
