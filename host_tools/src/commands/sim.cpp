@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -52,6 +54,15 @@ void print_human(const ThrowSummary& s) {
               s.tick_us_max, s.compute_ms_total, s.status.c_str());
   if (s.regret) std::printf("; regret %.4g, control-cost difference %.4g", *s.regret, *s.control_cost_difference);
   std::printf("\n");
+}
+
+// The text of the --config file (empty without one); it was loaded successfully before.
+std::string read_text(const std::string& path) {
+  if (path.empty()) return "";
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
 }
 
 int run_sim(int argc, char** argv) {
@@ -161,7 +172,10 @@ int run_sim(int argc, char** argv) {
     std::fflush(stdout);
     if (want_trace) {
       if (!trace_path.empty()) {
-        const std::string err = retro::tools::write_trace_csv(trace_path, trace);
+        // with the meta lines that `retro replay` needs (the throw, seed, method, scenario, config text)
+        const retro::tools::TraceMeta meta = retro::tools::make_trace_meta(
+            cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name, read_text(config_path));
+        const std::string err = retro::tools::write_trace_csv(trace_path, trace, &meta);
         if (!err.empty()) {
           std::fprintf(stderr, "retro sim: --trace: %s\n", err.c_str());
           return 1;

@@ -540,6 +540,10 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
 }
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows) {
+  return write_trace_csv(path, rows, nullptr);
+}
+
+std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows, const TraceMeta* meta) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp);
@@ -549,6 +553,7 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
     for (int i = 1; i <= 7; ++i) f << ",q_cmd" << i;
     f << ",tcp_x,tcp_y,tcp_z,ball_x,ball_y,ball_z,ball_phase,has_intercept,intercept_x,intercept_y,intercept_z,"
          "intercept_t_s,max_kl\n";
+    if (meta != nullptr) write_trace_meta(f, *meta);  // trace_csv.cpp: comment lines, columns unchanged
     char buf[64];
     auto num = [&](double x) {
       std::snprintf(buf, sizeof buf, "%.9g", x);
