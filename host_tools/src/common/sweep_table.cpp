@@ -1,0 +1,257 @@
+// The `retro sweep` table (see retro_tools/sweep_table.hpp).
+#include "retro_tools/sweep_table.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <optional>
+
+namespace retro::tools {
+namespace {
+
+std::string quote(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"') q += '"';
+    q += (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  return q + "\"";
+}
+
+std::string num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+
+// Splits one CSV line (RFC 4180 quoting within a line). False on an unterminated quote.
+bool split_csv(const std::string& line, std::vector<std::string>& out) {
+  out.clear();
+  std::string cur;
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        cur += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        cur += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != '\r') {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return !quoted;
+}
+
+struct FieldError {
+  std::string message;
+};
+
+class RowReader {
+ public:
+  RowReader(const std::string& path, int line, const std::vector<std::string>& names,
+            const std::vector<std::string>& fields)
+      : path_(path), line_(line), names_(names), fields_(fields) {}
+  [[nodiscard]] std::string where(std::size_t i) const {
+    return path_ + ":" + std::to_string(line_) + ": " + names_[i] + ": ";
+  }
+  double number(std::size_t i) {
+    const std::string& x = fields_[i];
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(x.c_str(), &end);
+    if (x.empty() || end != x.c_str() + x.size() || errno == ERANGE || std::isnan(v))
+      throw FieldError{where(i) + "expected a number, got '" + x + "'"};
+    return v;
+  }
+  std::optional<double> optional_number(std::size_t i) {
+    if (fields_[i].empty()) return std::nullopt;
+    return number(i);
+  }
+  std::uint64_t unsigned_integer(std::size_t i, std::uint64_t max) {
+    const std::string& x = fields_[i];
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long v = std::strtoull(x.c_str(), &end, 10);
+    if (x.empty() || x[0] == '-' || x[0] == '+' || end != x.c_str() + x.size() || errno == ERANGE || v > max)
+      throw FieldError{where(i) + "expected an integer in [0, " + std::to_string(max) + "], got '" + x + "'"};
+    return v;
+  }
+  const std::string& text(std::size_t i) const { return fields_[i]; }
+
+ private:
+  const std::string& path_;
+  int line_;
+  const std::vector<std::string>& names_;
+  const std::vector<std::string>& fields_;
+};
+
+}  // namespace
+
+std::vector<std::string> sweep_columns() {
+  return {"job",          "point",        "throw",          "seed",
+          "method",       "kl_threshold", "eta",            "noise_std_m",
+          "scenario",     "caught",       "miss_distance_m", "intercept_time_s",
+          "adjustments",  "replans",      "tick_us_median", "tick_us_max",
+          "compute_ms_total", "regret",   "control_cost_difference", "cost",
+          "control_cost", "relative_speed_mps", "controller_state", "status"};
+}
+
+std::string write_sweep_table(const std::string& path, const std::vector<SweepRow>& rows) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) return path + ": cannot write the sweep table";
+    const auto cols = sweep_columns();
+    for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
+    f << '\n';
+    for (const auto& r : rows) {
+      const ThrowSummary& s = r.summary;
+      f << r.job << ',' << r.point << ',' << r.throw_index << ',' << r.seed << ',' << quote(s.method) << ','
+        << num(r.kl_threshold) << ',' << num(r.eta) << ',' << num(r.noise_std_m) << ',' << quote(s.scenario) << ','
+        << (s.caught ? 1 : 0) << ',' << num(s.miss_distance_m) << ',' << num(s.intercept_time_s) << ','
+        << s.adjustments << ',' << s.replans << ',' << num(s.tick_us_median) << ',' << num(s.tick_us_max) << ','
+        << num(s.compute_ms_total) << ',' << (s.regret ? num(*s.regret) : "") << ','
+        << (s.control_cost_difference ? num(*s.control_cost_difference) : "") << ',' << num(s.cost) << ','
+        << num(s.control_cost) << ',' << num(s.relative_speed_mps) << ',' << quote(s.controller_state) << ','
+        << quote(s.status) << '\n';
+    }
+    f.flush();
+    if (!f) {
+      f.close();
+      std::remove(tmp.c_str());
+      return path + ": write failed";
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    return path + ": cannot rename " + tmp;
+  }
+  return "";
+}
+
+std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& rows_out) {
+  std::ifstream f(path);
+  if (!f) return path + ": cannot open the sweep table";
+  const auto cols = sweep_columns();
+  std::string line;
+  std::vector<std::string> fields;
+  if (!std::getline(f, line)) return path + ":1: header: empty file (expected the sweep table header)";
+  if (!split_csv(line, fields)) return path + ":1: header: unterminated quote";
+  for (std::size_t i = 0; i < cols.size(); ++i) {
+    if (i >= fields.size())
+      return path + ":1: header: missing column '" + cols[i] + "' (column " + std::to_string(i + 1) + ")";
+    if (fields[i] != cols[i])
+      return path + ":1: header: expected column '" + cols[i] + "' (column " + std::to_string(i + 1) + "), got '" +
+             fields[i] + "'";
+  }
+  if (fields.size() != cols.size())
+    return path + ":1: header: " + std::to_string(fields.size()) + " columns, expected " +
+           std::to_string(cols.size());
+  std::vector<SweepRow> rows;
+  int line_no = 1;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    const std::string at = path + ":" + std::to_string(line_no) + ": ";
+    if (!split_csv(line, fields)) return at + "row: unterminated quote";
+    if (fields.size() != cols.size())
+      return at + "row: expected " + std::to_string(cols.size()) + " fields, got " + std::to_string(fields.size());
+    RowReader rd(path, line_no, cols, fields);
+    SweepRow r;
+    ThrowSummary& s = r.summary;
+    try {
+      std::size_t k = 0;
+      r.job = rd.unsigned_integer(k++, UINT64_MAX);
+      r.point = static_cast<std::uint32_t>(rd.unsigned_integer(k++, UINT32_MAX));
+      r.throw_index = static_cast<std::uint32_t>(rd.unsigned_integer(k++, UINT32_MAX));
+      r.seed = rd.unsigned_integer(k++, UINT64_MAX);
+      s.method = rd.text(k);
+      if (!parse_method(s.method)) throw FieldError{rd.where(k) + "unknown method '" + s.method + "'"};
+      ++k;
+      r.kl_threshold = rd.number(k++);
+      r.eta = rd.number(k++);
+      r.noise_std_m = rd.number(k++);
+      s.scenario = rd.text(k++);
+      s.caught = rd.unsigned_integer(k++, 1) == 1;
+      s.miss_distance_m = rd.number(k++);
+      s.intercept_time_s = rd.number(k++);
+      s.adjustments = static_cast<std::uint32_t>(rd.unsigned_integer(k++, UINT32_MAX));
+      s.replans = static_cast<std::uint32_t>(rd.unsigned_integer(k++, UINT32_MAX));
+      s.tick_us_median = rd.number(k++);
+      s.tick_us_max = rd.number(k++);
+      s.compute_ms_total = rd.number(k++);
+      s.regret = rd.optional_number(k++);
+      s.control_cost_difference = rd.optional_number(k++);
+      s.cost = rd.number(k++);
+      s.control_cost = rd.number(k++);
+      s.relative_speed_mps = rd.number(k++);
+      s.controller_state = rd.text(k++);
+      s.status = rd.text(k++);
+    } catch (const FieldError& e) {
+      return e.message;
+    }
+    r.source_line = line_no;
+    rows.push_back(std::move(r));
+  }
+  rows_out = std::move(rows);
+  return "";
+}
+
+void fill_regret(std::vector<SweepRow>& rows) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, const SweepRow*> oracle;
+  for (const auto& r : rows)
+    if (r.summary.method == control::to_string(control::Method::oracle)) oracle[{r.point, r.throw_index}] = &r;
+  std::vector<std::pair<double, double>> values(rows.size());
+  std::vector<bool> has(rows.size(), false);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto it = oracle.find({rows[i].point, rows[i].throw_index});
+    if (it == oracle.end()) continue;
+    has[i] = true;
+    values[i] = {rows[i].summary.cost - it->second->summary.cost,
+                 rows[i].summary.control_cost - it->second->summary.control_cost};
+  }
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].summary.regret = has[i] ? std::optional<double>(values[i].first) : std::nullopt;
+    rows[i].summary.control_cost_difference = has[i] ? std::optional<double>(values[i].second) : std::nullopt;
+  }
+}
+
+std::string merge_sweep_tables(const std::vector<std::string>& paths, std::vector<SweepRow>& out) {
+  std::vector<SweepRow> all;
+  std::map<std::uint64_t, std::string> seen;  // job -> the table that had it
+  for (const auto& p : paths) {
+    std::vector<SweepRow> rows;
+    const std::string err = read_sweep_table(p, rows);
+    if (!err.empty()) return err;
+    for (auto& r : rows) {
+      const auto [it, inserted] = seen.emplace(r.job, p);
+      if (!inserted)
+        return p + ":" + std::to_string(r.source_line) + ": job: job " + std::to_string(r.job) +
+               " appears twice (also in " + it->second + "): overlapping shards?";
+      all.push_back(std::move(r));
+    }
+  }
+  std::sort(all.begin(), all.end(), [](const SweepRow& a, const SweepRow& b) { return a.job < b.job; });
+  fill_regret(all);
+  out = std::move(all);
+  return "";
+}
+
+}  // namespace retro::tools
