@@ -1,0 +1,17 @@
+#pragma once
+// Runs gnuplot on a script and writes one PNG, for the plots of `retro plot` (the trace plot is
+// write_trace_plot in catch_sim.hpp). The script gets the pngcairo terminal and the output file
+// prepended; data goes inline as gnuplot datablocks ($name << EOD ... EOD), so only the script is a
+// temporary file. The PNG is written to <png>.tmp and renamed, so a failed run leaves no half image.
+#include <string>
+
+namespace retro::tools {
+
+// Empty on success, else "<png>: <problem>" (gnuplot missing, its error output).
+[[nodiscard]] std::string run_gnuplot_png(const std::string& png_path, const std::string& script, int width_px = 1200,
+                                          int height_px = 800);
+
+// A gnuplot single-quoted string literal of s (quotes doubled).
+[[nodiscard]] std::string gnuplot_quote(const std::string& s);
+
+}  // namespace retro::tools
