@@ -1,0 +1,191 @@
+// End-to-end tests of `retro sweep`: the table has one row per throw x method x parameter point with the
+// `retro sim --json` columns, and its rows equal `retro sim --random` runs of the same throws (the
+// independent reference is the existing single-run command); the table does not depend on --jobs or
+// on sharding + merge; bad arguments and malformed tables exit 1 naming the file, line and field, and
+// leave no output behind.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "tool_run.hpp"
+
+namespace {
+
+using namespace retro_tools_test;
+
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  [[nodiscard]] std::size_t col(const std::string& name) const {
+    const auto it = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(it, header.end()) << name;
+    return static_cast<std::size_t>(it - header.begin());
+  }
+};
+
+Table read_table(const std::string& path) {
+  Table t;
+  const auto lines = lines_of(read_file(path));
+  if (lines.empty()) return t;
+  t.header = split(lines[0]);
+  for (std::size_t i = 1; i < lines.size(); ++i) t.rows.push_back(split(lines[i]));
+  return t;
+}
+
+// The table without the measured compute-time columns (the only ones that depend on the machine).
+std::string without_timing(const std::string& path) {
+  const Table t = read_table(path);
+  std::set<std::size_t> drop;
+  for (const char* c : {"tick_us_median", "tick_us_max", "compute_ms_total"}) drop.insert(t.col(c));
+  std::string out;
+  auto add = [&](const std::vector<std::string>& f) {
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (!drop.count(i)) out += f[i] + ",";
+    out += "\n";
+  };
+  add(t.header);
+  for (const auto& r : t.rows) add(r);
+  return out;
+}
+
+TEST(SweepCommand, HelpNamesTheOptionsAndTheCompileTimeHorizon) {
+  const ToolRun r = run_tool("sweep --help");
+  EXPECT_EQ(r.status, 0) << r.out;
+  for (const char* s : {"--throws", "--methods", "--kl-threshold", "--eta", "--noise-std", "--jobs", "--shard",
+                        "--progress", "merge", "kCatchHorizon"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+  const ToolRun m = run_tool("sweep merge --help");
+  EXPECT_EQ(m.status, 0) << m.out;
+}
+
+TEST(SweepCommand, RowsEqualRetroSimRunsOfTheSameThrows) {
+  const std::string csv = tmp_path("sweep_rows.csv"), cfg = tmp_path("sweep_kl2.yaml");
+  std::remove(csv.c_str());
+  write_file(cfg, "controller:\n  kl_threshold: 2\n");
+  const ToolRun r = run_tool("sweep --throws 2 --seed 7 --methods oracle,retro_sensitivity --kl-threshold 0.25,2 -o " + csv);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const Table t = read_table(csv);
+  ASSERT_EQ(t.rows.size(), 8u) << r.out;  // 2 throws x 2 methods x 2 points
+  for (const auto& row : t.rows) ASSERT_EQ(row.size(), t.header.size());
+
+  // every key of the `retro sim --json` summary is a column
+  const ToolRun sim_o = run_tool("sim --random 2 --seed 7 --method oracle --json --config " + cfg, true);
+  const ToolRun sim_r = run_tool("sim --random 2 --seed 7 --method retro_sensitivity --regret --json --config " + cfg, true);
+  ASSERT_EQ(sim_o.status, 0) << sim_o.out;
+  ASSERT_EQ(sim_r.status, 0) << sim_r.out;
+  const auto jo = lines_of(sim_o.out), jr = lines_of(sim_r.out);
+  ASSERT_EQ(jo.size(), 2u);
+  ASSERT_EQ(jr.size(), 2u);
+  const auto keys = nlohmann::json::parse(jo[0]);
+  for (const auto& [key, value] : keys.items())
+    EXPECT_NE(std::find(t.header.begin(), t.header.end(), key), t.header.end()) << key;
+
+  // point 1 (kl_threshold 2) equals `retro sim --random 2 --seed 7` with kl_threshold 2
+  const std::size_t c_point = t.col("point"), c_throw = t.col("throw"), c_method = t.col("method"),
+                    c_kl = t.col("kl_threshold"), c_seed = t.col("seed");
+  int compared = 0;
+  for (const auto& row : t.rows) {
+    EXPECT_EQ(row[c_kl], row[c_point] == "0" ? "0.25" : "2");
+    EXPECT_EQ(std::stoull(row[c_seed]), 7u + std::stoull(row[c_throw]));
+    if (row[c_point] != "1") continue;
+    const std::size_t i = std::stoul(row[c_throw]);
+    const auto j = nlohmann::json::parse(row[c_method] == "oracle" ? jo[i] : jr[i]);
+    EXPECT_EQ(row[c_method], j["method"].get<std::string>());
+    EXPECT_EQ(row[t.col("scenario")], j["scenario"].get<std::string>());
+    EXPECT_EQ(row[t.col("caught")], j["caught"].get<bool>() ? "1" : "0");
+    for (const char* k : {"miss_distance_m", "intercept_time_s", "cost", "control_cost", "relative_speed_mps", "regret",
+                          "control_cost_difference"})
+      EXPECT_EQ(std::stod(row[t.col(k)]), j[k].get<double>()) << k << " throw " << i << " " << row[c_method];
+    for (const char* k : {"adjustments", "replans"})
+      EXPECT_EQ(std::stoul(row[t.col(k)]), j[k].get<unsigned>()) << k;
+    EXPECT_EQ(row[t.col("status")], j["status"].get<std::string>());
+    ++compared;
+  }
+  EXPECT_EQ(compared, 4);
+}
+
+TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
+  const std::string a = tmp_path("sweep_j1.csv"), b = tmp_path("sweep_j2.csv"), s0 = tmp_path("sweep_s0.csv"),
+                    s1 = tmp_path("sweep_s1.csv"), m = tmp_path("sweep_merged.csv");
+  const std::string common = "sweep --throws 3 --seed 11 --methods oracle,warm_start_mpc,retro_paper --noise-std 0.001,0.004 ";
+  ASSERT_EQ(run_tool(common + "--jobs 1 -o " + a).status, 0);
+  ASSERT_EQ(run_tool(common + "--jobs 2 -o " + b).status, 0);
+  ASSERT_EQ(run_tool(common + "--shard 0/2 -o " + s0).status, 0);
+  const ToolRun r1 = run_tool(common + "--jobs 2 --shard 1/2 --progress -o " + s1);
+  ASSERT_EQ(r1.status, 0) << r1.out;
+  EXPECT_NE(r1.out.find("retro sweep: 9/9 runs"), std::string::npos) << r1.out;  // --progress without a TTY
+  const ToolRun mr = run_tool("sweep merge " + s1 + " " + s0 + " -o " + m);
+  ASSERT_EQ(mr.status, 0) << mr.out;
+  EXPECT_EQ(read_table(a).rows.size(), 18u);
+  EXPECT_EQ(read_table(s0).rows.size(), 9u);
+  EXPECT_EQ(without_timing(a), without_timing(b));
+  EXPECT_EQ(without_timing(a), without_timing(m));
+  // the shards are disjoint: every N-th job
+  const Table t0 = read_table(s0);
+  for (const auto& row : t0.rows) EXPECT_EQ(std::stoul(row[t0.col("job")]) % 2, 0u);
+}
+
+TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
+  const std::string good = tmp_path("sweep_good.csv"), bad = tmp_path("sweep_bad.csv"), out = tmp_path("sweep_out.csv");
+  ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle,retro_sensitivity -o " + good).status, 0);
+  const auto lines = lines_of(read_file(good));
+  ASSERT_EQ(lines.size(), 3u);
+  const Table t = read_table(good);
+
+  auto expect_merge_error = [&](const std::string& text, const std::string& message) {
+    write_file(bad, text);
+    std::remove(out.c_str());
+    const ToolRun r = run_tool("sweep merge " + bad + " -o " + out);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find(message), std::string::npos) << "expected: " << message << "\ngot: " << r.out;
+    EXPECT_FALSE(exists(out)) << "half-written output";
+    EXPECT_FALSE(exists(out + ".tmp"));
+  };
+  auto with_field = [&](std::size_t row, const std::string& column, const std::string& value) {
+    auto f = t.rows[row];
+    f[t.col(column)] = value;
+    std::string line;
+    for (std::size_t i = 0; i < f.size(); ++i) line += (i ? "," : "") + f[i];
+    return lines[0] + "\n" + (row == 0 ? line + "\n" + lines[2] : lines[1] + "\n" + line) + "\n";
+  };
+  expect_merge_error(with_field(1, "miss_distance_m", "abc"), bad + ":3: miss_distance_m: expected a number, got 'abc'");
+  expect_merge_error(with_field(0, "caught", "2"), bad + ":2: caught: expected an integer in [0, 1], got '2'");
+  expect_merge_error(with_field(0, "method", "nonsense"), bad + ":2: method: unknown method 'nonsense'");
+  expect_merge_error(with_field(1, "job", "-1"), bad + ":3: job: expected an integer");
+  expect_merge_error(lines[0] + "\n" + lines[1] + "\n1,0,0\n", bad + ":3: row: expected 24 fields, got 3");
+  std::string header = lines[0];
+  header.replace(header.find("caught"), 6, "catched");
+  expect_merge_error(header + "\n" + lines[1] + "\n", bad + ":1: header: expected column 'caught' (column 10), got 'catched'");
+  expect_merge_error("", bad + ":1: header: empty file");
+  // overlapping shards
+  write_file(bad, read_file(good));
+  ToolRun r = run_tool("sweep merge " + good + " " + bad + " -o " + out);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find(bad + ":2: job: job 0 appears twice (also in " + good + ")"), std::string::npos) << r.out;
+
+  // bad arguments: exit 1, the option and field named, an existing output untouched
+  write_file(out, "keep");
+  struct Case {
+    std::string args, message;
+  };
+  for (const Case& c : {Case{"--kl-threshold 0.5,-1", "controller.kl_threshold"}, Case{"--eta 0", "planner.retro_paper.eta"},
+                        Case{"--noise-std 2", "camera.noise_std_m"}, Case{"--shard 2/2", "--shard"},
+                        Case{"--shard x", "--shard"}, Case{"--methods oracle,nonsense", "--methods: unknown method 'nonsense'"}}) {
+    r = run_tool("sweep --throws 1 " + c.args + " -o " + out);
+    EXPECT_EQ(r.status, 1) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << "\n" << r.out;
+    EXPECT_EQ(read_file(out), "keep") << c.args;
+  }
+  r = run_tool("sweep --throws 1 --methods oracle -o " + tmp_path("no/such/dir/t.csv"));
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("no/such/dir/t.csv: cannot write"), std::string::npos) << r.out;
+}
+
+}  // namespace
