@@ -14,17 +14,14 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
+#include <functional>
 #include <map>
-#include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
-#include "retro/sim/sim_random.hpp"
+#include "retro_tools/batch_run.hpp"
 #include "retro_tools/catch_sim.hpp"
 #include "retro_tools/command.hpp"
 #include "retro_tools/sweep_table.hpp"
@@ -47,26 +44,6 @@ struct Job {
   std::uint32_t throw_index = 0;
   retro::control::Method method{};
 };
-
-std::string fmt(double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  return buf;
-}
-
-// Applies one value to `cfg` through the config parser, so the value gets the config file's range checks
-// and messages (the source is the option's name).
-std::string apply_value(const std::string& option, const std::string& section, const std::string& key, double value,
-                        CatchConfig& cfg) {
-  std::string yaml;
-  const auto dot = section.find('.');
-  if (dot == std::string::npos) {
-    yaml = section + ":\n  " + key + ": " + fmt(value) + "\n";
-  } else {
-    yaml = section.substr(0, dot) + ":\n  " + section.substr(dot + 1) + ":\n    " + key + ": " + fmt(value) + "\n";
-  }
-  return retro::tools::parse_catch_config(yaml, option, cfg);
-}
 
 // "i/N" with 0 <= i < N.
 bool parse_shard(const std::string& s, std::uint64_t& i, std::uint64_t& n) {
@@ -200,9 +177,9 @@ int run_sweep(int argc, char** argv) {
       for (double noise : noise_values) {
         Point p;
         p.cfg = base;
-        std::string err = apply_value("--kl-threshold", "controller", "kl_threshold", kl, p.cfg);
-        if (err.empty()) err = apply_value("--eta", "planner.retro_paper", "eta", eta, p.cfg);
-        if (err.empty()) err = apply_value("--noise-std", "camera", "noise_std_m", noise, p.cfg);
+        std::string err = retro::tools::set_config_number("--kl-threshold", "controller.kl_threshold", kl, p.cfg);
+        if (err.empty()) err = retro::tools::set_config_number("--eta", "planner.retro_paper.eta", eta, p.cfg);
+        if (err.empty()) err = retro::tools::set_config_number("--noise-std", "camera.noise_std_m", noise, p.cfg);
         if (!err.empty()) {
           std::fprintf(stderr, "retro sweep: %s\n", err.c_str());
           return 1;
@@ -215,12 +192,7 @@ int run_sweep(int argc, char** argv) {
 
   // the throws of `retro sim --random N --seed S`
   const std::uint64_t base_seed = seed_opt->count() > 0 ? seed : base.seed;
-  std::vector<retro::sim::BallThrow> throw_list;
-  {
-    retro::sim::SimRandom rng(base_seed);
-    const retro::sim::ThrowDistribution dist;
-    for (int i = 0; i < throws; ++i) throw_list.push_back(retro::sim::sample_throw(dist, base.sim.plant.ball, rng));
-  }
+  const std::vector<retro::sim::BallThrow> throw_list = retro::tools::random_throws(base, base_seed, throws);
 
   // jobs: point-major, then throw, then method; the shard keeps every N-th
   std::vector<Job> job_list;
@@ -239,68 +211,42 @@ int run_sweep(int argc, char** argv) {
   for (const auto& j : job_list)
     if (j.index % shard_n == shard_i) mine.push_back(j);
 
-  std::vector<SweepRow> rows(mine.size());
-  std::vector<std::string> errors(mine.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> done{0};
-  std::mutex mu;
-  std::condition_variable cv;
-  auto worker = [&]() {
-    for (;;) {
-      const std::size_t k = next.fetch_add(1);
-      if (k >= mine.size()) break;
-      const Job& j = mine[k];
-      SweepRow& r = rows[k];
-      r.job = j.index;
-      r.point = j.point;
-      r.throw_index = j.throw_index;
-      r.seed = base_seed + j.throw_index;
-      r.kl_threshold = points[j.point].kl_threshold;
-      r.eta = points[j.point].eta;
-      r.noise_std_m = points[j.point].noise_std_m;
-      try {
-        r.summary = retro::tools::run_catch(points[j.point].cfg, throw_list[j.throw_index], r.seed, j.method,
-                                            "random#" + std::to_string(j.throw_index), nullptr);
-      } catch (const std::exception& e) {
-        errors[k] = e.what();
-      }
-      done.fetch_add(1);
-      std::lock_guard<std::mutex> lock(mu);
-      cv.notify_one();
-    }
-  };
+  std::vector<retro::tools::BatchJob> batch;
+  for (const auto& j : mine)
+    batch.push_back({&points[j.point].cfg, throw_list[j.throw_index], base_seed + j.throw_index, j.method,
+                     "random#" + std::to_string(j.throw_index)});
   const bool tty = isatty(fileno(stderr)) != 0;
-  const bool show_progress = progress || tty;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed_s = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  double last_print = -1e9;
+  auto show = [&](std::size_t d, std::size_t n, double t) {
+    if (!(tty ? t - last_print >= 0.25 || d == n : t - last_print >= 1.0 || d == n)) return;
+    last_print = t;
+    const double left = d > 0 ? t * static_cast<double>(n - d) / static_cast<double>(d) : 0.0;
+    std::fprintf(stderr, "%sretro sweep: %zu/%zu runs (%.0f%%), %.1f s elapsed, about %.0f s left%s", tty ? "\r" : "",
+                 d, n, n == 0 ? 100.0 : 100.0 * static_cast<double>(d) / static_cast<double>(n), t, left,
+                 tty ? (d == n ? "\033[K\n" : "\033[K") : "\n");
+  };
   const unsigned n_threads = std::max(1u, std::min<unsigned>(jobs, static_cast<unsigned>(std::max<std::size_t>(mine.size(), 1))));
-  std::vector<std::thread> pool;
-  for (unsigned i = 0; i < n_threads; ++i) pool.emplace_back(worker);
-  {
-    double last_print = -1e9;
-    std::unique_lock<std::mutex> lock(mu);
-    while (done.load() < mine.size()) {
-      cv.wait_for(lock, std::chrono::milliseconds(250));
-      const double t = elapsed_s();
-      const std::size_t d = done.load();
-      if (show_progress && (tty ? t - last_print >= 0.25 : t - last_print >= 1.0 || d == mine.size())) {
-        last_print = t;
-        const double left = d > 0 ? t * static_cast<double>(mine.size() - d) / static_cast<double>(d) : 0.0;
-        std::fprintf(stderr, "%sretro sweep: %zu/%zu runs (%.0f%%), %.1f s elapsed, about %.0f s left%s",
-                     tty ? "\r" : "", d, mine.size(), mine.empty() ? 100.0 : 100.0 * d / mine.size(), t, left,
-                     tty ? "\033[K" : "\n");
-      }
-    }
+  std::vector<retro::tools::ThrowSummary> summaries;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string run_err = retro::tools::run_batch(batch, n_threads, summaries,
+                                                      progress || tty ? std::function<void(std::size_t, std::size_t, double)>(show) : nullptr);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!run_err.empty()) {
+    std::fprintf(stderr, "retro sweep: %s (no table written)\n", run_err.c_str());
+    return 2;
   }
-  for (auto& th : pool) th.join();
-  const double wall_s = elapsed_s();
-  if (show_progress && tty) std::fprintf(stderr, "\n");
+  std::vector<SweepRow> rows(mine.size());
   for (std::size_t k = 0; k < mine.size(); ++k) {
-    if (!errors[k].empty()) {
-      std::fprintf(stderr, "retro sweep: job %llu: %s (no table written)\n",
-                   static_cast<unsigned long long>(mine[k].index), errors[k].c_str());
-      return 2;
-    }
+    const Job& j = mine[k];
+    SweepRow& r = rows[k];
+    r.job = j.index;
+    r.point = j.point;
+    r.throw_index = j.throw_index;
+    r.seed = base_seed + j.throw_index;
+    r.kl_threshold = points[j.point].kl_threshold;
+    r.eta = points[j.point].eta;
+    r.noise_std_m = points[j.point].noise_std_m;
+    r.summary = std::move(summaries[k]);
   }
   retro::tools::fill_regret(rows);
   const std::string err = retro::tools::write_sweep_table(output, rows);
