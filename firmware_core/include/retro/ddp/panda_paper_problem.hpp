@@ -7,11 +7,9 @@
 //   terminal 0.5 W_tcp |p - target|^2 + 0.5 W_x |q - q_ref|^2 + barriers   (the intercept cost)
 // The TCP-velocity-at-intercept term is not available here (velocity is not in the state); use the
 // torque form for it. Provides the second-order dynamics term (Hessian of FK) for full DDP.
-#include <limits>
-
-#include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
 #include "retro/ddp/panda_costs.hpp"
+#include "retro/ddp/panda_problem_common.hpp"
 #include "retro/ddp/problem.hpp"
 #include "retro/model/arm_data.hpp"
 #include "retro/model/arm_model.hpp"
@@ -20,23 +18,14 @@
 namespace retro::ddp {
 
 template <typename S>
-struct PandaPaperProblem {
-  using Scalar = S;
-  static constexpr int NX = 13;
-  static constexpr int NU = 7;
-  using State = Vec<S, NX>;
-  using Control = Vec<S, NU>;
-  struct Data {
-    model::ArmData<S> arm{};
-    PandaCostScratch<S> cost{};
-    Mat<S, 3, 7> jp = Mat<S, 3, 7>::Zero();
-    Mat<S, 6, 7> j6 = Mat<S, 6, 7>::Zero();
-    Mat<S, 7, 7> h = Mat<S, 7, 7>::Zero();
+struct PandaPaperProblem : PandaProblemCommon<S, 13> {
+  using Base = PandaProblemCommon<S, 13>;  // the shared part: types, parameters, common cost pieces
+  using typename Base::Control, typename Base::State;
+  using Base::cost, Base::dt, Base::model, Base::NU, Base::NX, Base::running_scale;
+  struct Data : PandaProblemData<S> {
+    Mat<S, 7, 7> h = Mat<S, 7, 7>::Zero();  // contracted FK Hessian (full DDP)
   };
 
-  model::ArmModel<S> model{};
-  PandaCostParams<S> cost{};
-  S dt = S(0.01);             // s, runtime
   S velocity_scale = S(1);    // control box = velocity_scale * qd_max
 
   PandaPaperProblem() noexcept {
@@ -46,9 +35,7 @@ struct PandaPaperProblem {
     cost.w_state_terminal = S(0);
   }
 
-  [[nodiscard]] bool valid() const noexcept {
-    return cost.valid() && std::isfinite(dt) && dt > S(0) && std::isfinite(velocity_scale) && velocity_scale >= S(0);
-  }
+  [[nodiscard]] bool valid() const noexcept { return this->valid_with_box_scale(velocity_scale); }
   // x0 = (q0, FK(q0), target). `data` is scratch.
   [[nodiscard]] State initial_state(Data& d, const model::JointVec<S>& q0) const noexcept {
     (void)model::forward_kinematics(model, d.arm, q0);
@@ -56,11 +43,9 @@ struct PandaPaperProblem {
     x << q0, d.arm.tcp_position, cost.target;
     return x;
   }
-  [[nodiscard]] S running_scale() const noexcept { return cost.running_cost_times_dt ? dt : S(1); }
 
   void control_bounds(int, Control& lo, Control& hi) const noexcept {
-    hi = velocity_scale * model.qd_max;
-    lo = -hi;
+    Base::symmetric_box(model.qd_max, velocity_scale, lo, hi);
   }
 
   S running(Data& d, const State& x, const Control& u, int, State& xn) const noexcept {
@@ -71,11 +56,7 @@ struct PandaPaperProblem {
     const Vec3<S> e = x.template segment<3>(7) - x.template tail<3>();
     S l = S(0.5) * cost.w_control * (u - cost.u_ref).squaredNorm() + S(0.5) * cost.w_tcp_running * e.squaredNorm() +
           S(0.5) * cost.w_state_running * (q - cost.q_ref).squaredNorm();
-    l += joint_limit_cost<S, false>(model, cost, q, nullptr, nullptr);
-    if (cost.w_collision > S(0)) {
-      (void)model::forward_kinematics(model, d.arm, q);
-      l += collision_cost<S, false>(model, cost, d.arm, d.cost, nullptr, nullptr);
-    }
+    this->template add_configuration_penalties<false>(d, q, false, l, nullptr, nullptr);
     return running_scale() * l;
   }
 
@@ -98,11 +79,7 @@ struct PandaPaperProblem {
     model::JointVec<S> gq = cost.w_state_running * eq;
     Mat<S, 7, 7> hq = Mat<S, 7, 7>::Zero();
     hq.diagonal().setConstant(cost.w_state_running);
-    l += joint_limit_cost<S, true>(model, cost, q, &gq, &hq);
-    if (cost.w_collision > S(0)) {
-      (void)model::forward_kinematics(model, d.arm, q);
-      l += collision_cost<S, true>(model, cost, d.arm, d.cost, &gq, &hq);
-    }
+    this->template add_configuration_penalties<true>(d, q, false, l, &gq, &hq);
     const S s = running_scale();
     o.l_x.setZero();
     o.l_x.template head<7>() = s * gq;
@@ -111,10 +88,7 @@ struct PandaPaperProblem {
     o.l_xx.setZero();
     o.l_xx.template block<7, 7>(0, 0) = s * hq;
     tcp_target_block(s * cost.w_tcp_running, o.l_xx);
-    o.l_u = s * cost.w_control * eu;
-    o.l_uu.setZero();
-    o.l_uu.diagonal().setConstant(s * cost.w_control);
-    o.l_ux.setZero();
+    this->control_effort_derivatives(s, eu, o);
     return s * l;
   }
 
@@ -122,11 +96,7 @@ struct PandaPaperProblem {
     const model::JointVec<S> q = x.template head<7>();
     const Vec3<S> e = x.template segment<3>(7) - x.template tail<3>();
     S l = S(0.5) * cost.w_tcp_terminal * e.squaredNorm() + S(0.5) * cost.w_state_terminal * (q - cost.q_ref).squaredNorm();
-    l += joint_limit_cost<S, false>(model, cost, q, nullptr, nullptr);
-    if (cost.w_collision > S(0)) {
-      (void)model::forward_kinematics(model, d.arm, q);
-      l += collision_cost<S, false>(model, cost, d.arm, d.cost, nullptr, nullptr);
-    }
+    this->template add_configuration_penalties<false>(d, q, false, l, nullptr, nullptr);
     return l;
   }
 
@@ -138,11 +108,7 @@ struct PandaPaperProblem {
     model::JointVec<S> gq = cost.w_state_terminal * eq;
     Mat<S, 7, 7> hq = Mat<S, 7, 7>::Zero();
     hq.diagonal().setConstant(cost.w_state_terminal);
-    l += joint_limit_cost<S, true>(model, cost, q, &gq, &hq);
-    if (cost.w_collision > S(0)) {
-      (void)model::forward_kinematics(model, d.arm, q);
-      l += collision_cost<S, true>(model, cost, d.arm, d.cost, &gq, &hq);
-    }
+    this->template add_configuration_penalties<true>(d, q, false, l, &gq, &hq);
     lx.setZero();
     lx.template head<7>() = gq;
     lx.template segment<3>(7) = cost.w_tcp_terminal * e;

@@ -7,11 +7,9 @@
 //                      + joint-limit and collision barriers]      (dt factor optional)
 //   terminal 0.5 W_tcp |p - p*|^2 + 0.5 W_x |x - x_ref|^2 + 0.5 W_v |J(q) v - v*|^2 + barriers
 // Hessians of the residual costs are Gauss-Newton (as Crocoddyl); gradients are exact.
-#include <limits>
-
-#include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
 #include "retro/ddp/panda_costs.hpp"
+#include "retro/ddp/panda_problem_common.hpp"
 #include "retro/ddp/problem.hpp"
 #include "retro/model/arm_data.hpp"
 #include "retro/model/arm_model.hpp"
@@ -22,42 +20,29 @@
 namespace retro::ddp {
 
 template <typename S>
-struct PandaTorqueProblem {
-  using Scalar = S;
-  static constexpr int NX = 14;
-  static constexpr int NU = 7;
-  using State = Vec<S, NX>;
-  using Control = Vec<S, NU>;
-  struct Data {
-    model::ArmData<S> arm{};
-    PandaCostScratch<S> cost{};
-    Mat<S, 7, 7> da_dq = Mat<S, 7, 7>::Zero();
+struct PandaTorqueProblem : PandaProblemCommon<S, 14> {
+  using Base = PandaProblemCommon<S, 14>;  // the shared part: types, parameters, common cost pieces
+  using typename Base::Control, typename Base::State;
+  using Base::cost, Base::dt, Base::model, Base::NU, Base::NX, Base::running_scale;
+  struct Data : PandaProblemData<S> {
+    Mat<S, 7, 7> da_dq = Mat<S, 7, 7>::Zero();    // ABA derivatives
     Mat<S, 7, 7> da_dv = Mat<S, 7, 7>::Zero();
     Mat<S, 7, 7> da_du = Mat<S, 7, 7>::Zero();
-    Mat<S, 3, 7> jp = Mat<S, 3, 7>::Zero();
-    Mat<S, 6, 7> j6 = Mat<S, 6, 7>::Zero();
-    Mat<S, 3, 7> dvel_dq = Mat<S, 3, 7>::Zero();
+    Mat<S, 3, 7> dvel_dq = Mat<S, 3, 7>::Zero();  // d(J v)/dq
   };
 
-  model::ArmModel<S> model{};
-  PandaCostParams<S> cost{};
-  S dt = S(0.01);            // s, runtime (stretch the horizon to the intercept time)
   S torque_scale = S(1);     // control box = torque_scale * tau_max
 
-  [[nodiscard]] bool valid() const noexcept {
-    return cost.valid() && std::isfinite(dt) && dt > S(0) && std::isfinite(torque_scale) && torque_scale >= S(0);
-  }
+  [[nodiscard]] bool valid() const noexcept { return this->valid_with_box_scale(torque_scale); }
   // x0 = (q0, qd0).
   [[nodiscard]] static State initial_state(const model::JointVec<S>& q0, const model::JointVec<S>& qd0) noexcept {
     State x;
     x << q0, qd0;
     return x;
   }
-  [[nodiscard]] S running_scale() const noexcept { return cost.running_cost_times_dt ? dt : S(1); }
 
   void control_bounds(int, Control& lo, Control& hi) const noexcept {
-    hi = torque_scale * model.tau_max;
-    lo = -hi;
+    Base::symmetric_box(model.tau_max, torque_scale, lo, hi);
   }
 
   S running(Data& d, const State& x, const Control& u, int, State& xn) const noexcept {
@@ -71,8 +56,7 @@ struct PandaTorqueProblem {
     S l = S(0.5) * cost.w_tcp_running * (d.arm.tcp_position - cost.target).squaredNorm();
     l += S(0.5) * cost.w_state_running * ((q - cost.q_ref).squaredNorm() + (v - cost.qd_ref).squaredNorm());
     l += S(0.5) * cost.w_control * (u - cost.u_ref).squaredNorm();
-    l += joint_limit_cost<S, false>(model, cost, q, nullptr, nullptr);
-    l += collision_cost<S, false>(model, cost, d.arm, d.cost, nullptr, nullptr);
+    this->template add_configuration_penalties<false>(d, q, true, l, nullptr, nullptr);
     return running_scale() * l;
   }
 
@@ -104,17 +88,13 @@ struct PandaTorqueProblem {
     Mat<S, 7, 7> hq;
     hq.noalias() = cost.w_tcp_running * (d.jp.transpose() * d.jp);
     hq.diagonal().array() += cost.w_state_running;
-    l += joint_limit_cost<S, true>(model, cost, q, &gq, &hq);
-    l += collision_cost<S, true>(model, cost, d.arm, d.cost, &gq, &hq);
+    this->template add_configuration_penalties<true>(d, q, true, l, &gq, &hq);
     const S s = running_scale();
     o.l_x << s * gq, s * cost.w_state_running * ev;
     o.l_xx.setZero();
     o.l_xx.template block<7, 7>(0, 0) = s * hq;
     o.l_xx.template block<7, 7>(7, 7).diagonal().setConstant(s * cost.w_state_running);
-    o.l_u = s * cost.w_control * eu;
-    o.l_uu.setZero();
-    o.l_uu.diagonal().setConstant(s * cost.w_control);
-    o.l_ux.setZero();
+    this->control_effort_derivatives(s, eu, o);
     return s * l;
   }
 
@@ -130,8 +110,7 @@ struct PandaTorqueProblem {
       (void)model::forward_kinematics(model, d.arm, q);
     }
     l += S(0.5) * cost.w_tcp_terminal * (d.arm.tcp_position - cost.target).squaredNorm();
-    l += joint_limit_cost<S, false>(model, cost, q, nullptr, nullptr);
-    l += collision_cost<S, false>(model, cost, d.arm, d.cost, nullptr, nullptr);
+    this->template add_configuration_penalties<false>(d, q, true, l, nullptr, nullptr);
     return l;
   }
 
@@ -163,8 +142,7 @@ struct PandaTorqueProblem {
       lxx.template block<7, 7>(7, 0).noalias() = w * (d.jp.transpose() * d.dvel_dq);
       lxx.template block<7, 7>(0, 7) = lxx.template block<7, 7>(7, 0).transpose();
     }
-    l += joint_limit_cost<S, true>(model, cost, q, &gq, &hq);
-    l += collision_cost<S, true>(model, cost, d.arm, d.cost, &gq, &hq);
+    this->template add_configuration_penalties<true>(d, q, true, l, &gq, &hq);
     lx << gq, gv;
     lxx.template block<7, 7>(0, 0) += hq;
     lxx.template block<7, 7>(7, 7).diagonal().array() += cost.w_state_terminal;

@@ -13,7 +13,7 @@
 // (|d1 + d2/2| < stop_expected_reduction or gradient_norm < stop_gradient -> converged; accepted steps
 // == max_iterations -> iteration_budget), then the forward pass with backtracking (a = 2^-k, accepted
 // when actual > acceptance_ratio * expected reduction and the cost strictly decreased), then the
-// derivatives at the new nominal. Every exit leaves the Solution's terms consistent with its nominal.
+// derivatives at the accepted nominal. Every exit leaves the Solution's terms consistent with its nominal.
 #include <cmath>
 #include <array>
 #include <cstddef>
