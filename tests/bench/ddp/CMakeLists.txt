@@ -1,6 +1,9 @@
 # DDP benchmarks (owner: DDP engineer). Run by hand; docs/ddp.md has the table and the commands.
 # bench_ddp uses RETRO_ARCH_FLAGS (-mavx2 -mfma); bench_ddp_native adds -march=native for the comparison.
-retro_add_benchmark(bench_ddp SOURCES bench_ddp.cpp)
-retro_add_benchmark(bench_ddp_native SOURCES bench_ddp.cpp)
+# Both link Ipopt (the baseline measured in the same run; the transcription is tests/ddp/shooting_nlp.hpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+retro_add_benchmark(bench_ddp SOURCES bench_ddp.cpp LIBS PkgConfig::IPOPT)
+retro_add_benchmark(bench_ddp_native SOURCES bench_ddp.cpp LIBS PkgConfig::IPOPT)
 # GCC 12 reports a false -Wmaybe-uninitialized inside its own avx512fintrin.h at -march=native.
-  target_compile_options(bench_ddp_native PRIVATE -march=native -Wno-maybe-uninitialized)
+target_compile_options(bench_ddp_native PRIVATE -march=native -Wno-maybe-uninitialized)

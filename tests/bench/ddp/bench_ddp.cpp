@@ -1,18 +1,32 @@
-// DDP benchmarks on the reference problems of docs/ddp.md (shared/benchmarks/reference-problems.md):
-//   1. torque-form Panda reaching, T = 50, 100, 200: cold solve, warm re-solve after a 5 cm target move,
-//      per-iteration time, and the derivatives / backward / forward split per node;
-//   3. random time-varying LQ, nx 14, nu 7, N 100: one Riccati factorisation (the solver's backward
-//      pass) and solve, plus a plain Riccati kernel written three ways (default product, noalias,
-//      lazyProduct).
-// Every figure is printed with its ratio to the peer figure (peer / retro: > 1 means retro is faster).
-// Compiled twice: bench_ddp (RETRO_ARCH_FLAGS, -mavx2 -mfma) and bench_ddp_native (-march=native).
+// DDP benchmarks on the reference problems of shared/benchmarks/reference-problems.md that concern the
+// DDP solver (docs/ddp.md has the table and the commands):
+//   1. torque-form Panda reaching, T = 50, 100, 200, dt 0.01, no torque box (the peer has none):
+//      cold solve, warm re-solve after a 5 cm target move and its baseline (a cold solve of the moved
+//      target), the derivatives / backward / forward split per node, and Ipopt on the same single-
+//      shooting transcription (T = 50) as a baseline measured in the same run;
+//   3. random time-varying LQ, nu 7, N 100 (nx 14 is the reference; nx 7 and 20 bracket the sizes the
+//      project cares about): the solver's backward pass, and a bare Riccati recursion written with
+//      Eigen's default product, .noalias(), lazyProduct, and the symmetric form (triangular product,
+//      selfadjointView().rankUpdate()), the default product being the baseline.
+// Also (not a reference problem; issue #4 asks for both forms): the paper form, cold and warm.
+// After Google Benchmark's own table the binary prints a summary: median CPU times, ratios against the
+// baseline of the same run, and the peers' published figures labelled as outside numbers (the peers are
+// not installed here). Nothing is asserted about time.
+// Compiled twice: bench_ddp (RETRO_ARCH_FLAGS, -mavx2 -mfma) and bench_ddp_native (adds -march=native).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <limits>
+#include <map>
 #include <memory>
 #include <random>
+#include <string>
+#include <vector>
 
+#include "../../ddp/shooting_nlp.hpp"
 #include "retro/ddp/lq_problem.hpp"
 #include "retro/ddp/panda_paper_problem.hpp"
 #include "retro/ddp/panda_torque_problem.hpp"
@@ -24,26 +38,37 @@ namespace {
 using namespace retro;
 using namespace retro::ddp;
 using Torque = PandaTorqueProblem<double>;
+using Paper = PandaPaperProblem<double>;
 
-std::unique_ptr<Torque> reference_problem() {
+// ---- reference problem 1 ------------------------------------------------------------------------------
+// Box: the shipped torque box |tau| <= tau_max (box-DDP), or none (exactly the reference problem).
+enum class Box { none, torque };
+
+std::unique_ptr<Torque> reference_problem(Box box) {
   auto p = std::make_unique<Torque>();
   p->model = model::make_panda<double>();
+  if (box == Box::none) p->model.tau_max.setConstant(std::numeric_limits<double>::infinity());
   p->dt = 0.01;
   p->cost.target = Vec3<double>(0.6, 0.0, 0.5);
   p->cost.q_ref = model::panda_home<double>();
+  p->cost.qd_ref.setZero();
   model::ArmData<double> d;
   (void)model::gravity_torque(p->model, d, p->cost.q_ref, p->cost.u_ref);
   return p;
 }
 Vec<double, 14> reference_x0() { return Torque::initial_state(model::panda_home<double>(), model::JointVec<double>::Zero()); }
-
-// Peer (Crocoddyl) figures of reference problem 1, ms per iteration / ms cold solve.
-double peer_iteration_ms(int T) { return T == 50 ? 0.83 : (T == 100 ? 1.79 : 3.66); }
-double peer_cold_ms(int T) { return T == 50 ? 8.3 : (T == 100 ? 19.7 : 58.5); }
+const Vec3<double> kMoves[6] = {{0.05, 0, 0}, {-0.05, 0, 0}, {0, 0.05, 0}, {0, -0.05, 0}, {0, 0, 0.05}, {0, 0, -0.05}};
 
 template <int T>
-void BM_Problem1_ColdSolve(benchmark::State& state) {
-  auto p = reference_problem();
+int clamped_nodes(const Solution<Torque, T>& sol) {
+  int n = 0;
+  for (const auto c : sol.clamped) n += c != 0u;
+  return n;
+}
+
+template <int T, Box kBox>
+void BM_P1_Cold(benchmark::State& state) {
+  auto p = reference_problem(kBox);
   auto s = std::make_unique<Solver<Torque, T>>();
   const auto x0 = reference_x0();
   SolverStatus st = SolverStatus::not_started;
@@ -54,43 +79,59 @@ void BM_Problem1_ColdSolve(benchmark::State& state) {
   }
   state.counters["iterations"] = s->solution.iterations;
   state.counters["converged"] = st == SolverStatus::converged;
-  state.counters["solve_ms"] = benchmark::Counter(1e-3, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["per_iter_ms"] = benchmark::Counter(1e-3 / std::max(1, s->solution.iterations),
-                                                     benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["peer_cold_ms"] = peer_cold_ms(T);
-  state.counters["peer_iter_ms"] = peer_iteration_ms(T);
+  state.counters["cost"] = s->solution.cost;
+  state.counters["clamped_nodes"] = clamped_nodes<T>(s->solution);
 }
 
-// Warm re-solve after a 5 cm move along +-x, +-y, +-z (cycled), from the solution converged on p*.
+// Warm re-solve after a 5 cm move along +-x, +-y, +-z (cycled), from the plan converged on p*.
 template <int T>
-void BM_Problem1_WarmSolve(benchmark::State& state) {
-  auto p = reference_problem();
+void BM_P1_Warm(benchmark::State& state) {
+  auto p = reference_problem(Box::none);
   auto base = std::make_unique<Solver<Torque, T>>();
   auto s = std::make_unique<Solver<Torque, T>>();
   const auto x0 = reference_x0();
   cold_start(base->solution, p->cost.u_ref);
   (void)base->solve(*p, x0);
   const Vec3<double> p_star = p->cost.target;
-  const Vec3<double> moves[6] = {{0.05, 0, 0}, {-0.05, 0, 0}, {0, 0.05, 0}, {0, -0.05, 0}, {0, 0, 0.05}, {0, 0, -0.05}};
-  int k = 0;
-  long total_iters = 0, solves = 0;
+  long k = 0, total_iters = 0, converged = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    s->solution.u_bar = base->solution.u_bar;
-    p->cost.target = p_star + moves[k % 6];
+    warm_start(s->solution, base->solution.u_bar);
+    p->cost.target = p_star + kMoves[k % 6];
     ++k;
     state.ResumeTiming();
-    (void)s->solve(*p, x0);
+    converged += s->solve(*p, x0) == SolverStatus::converged;
     total_iters += s->solution.iterations;
-    ++solves;
   }
-  state.counters["iterations"] = double(total_iters) / double(std::max(1L, solves));
+  state.counters["iterations"] = double(total_iters) / double(std::max(1L, k));
+  state.counters["converged"] = double(converged) / double(std::max(1L, k));
+}
+
+// The "multiple-run" baseline of the warm re-solve: a cold solve of the same moved targets.
+template <int T>
+void BM_P1_ColdMoved(benchmark::State& state) {
+  auto p = reference_problem(Box::none);
+  auto s = std::make_unique<Solver<Torque, T>>();
+  const auto x0 = reference_x0();
+  const Vec3<double> p_star = p->cost.target;
+  long k = 0, total_iters = 0, converged = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    cold_start(s->solution, p->cost.u_ref);
+    p->cost.target = p_star + kMoves[k % 6];
+    ++k;
+    state.ResumeTiming();
+    converged += s->solve(*p, x0) == SolverStatus::converged;
+    total_iters += s->solution.iterations;
+  }
+  state.counters["iterations"] = double(total_iters) / double(std::max(1L, k));
+  state.counters["converged"] = double(converged) / double(std::max(1L, k));
 }
 
 enum class Phase { derivatives, backward, forward };
 template <int T, Phase kPhase>
-void BM_Problem1_Phase(benchmark::State& state) {
-  auto p = reference_problem();
+void BM_P1_Phase(benchmark::State& state) {
+  auto p = reference_problem(Box::none);
   auto s = std::make_unique<Solver<Torque, T>>();
   const auto x0 = reference_x0();
   cold_start(s->solution, p->cost.u_ref);
@@ -102,45 +143,102 @@ void BM_Problem1_Phase(benchmark::State& state) {
     if constexpr (kPhase == Phase::forward) benchmark::DoNotOptimize(forward_pass(*p, s->workspace, s->solution, 1.0));
     benchmark::ClobberMemory();
   }
-  const double peer_us = kPhase == Phase::derivatives ? 10.5 : (kPhase == Phase::backward ? 3.4 : 3.9);
-  state.counters["per_node_us"] =
-      benchmark::Counter(1e-6 * T, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["peer_per_node_us"] = peer_us;
 }
 
-BENCHMARK_TEMPLATE(BM_Problem1_ColdSolve, 50)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_ColdSolve, 100)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_ColdSolve, 200)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_WarmSolve, 50)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_WarmSolve, 100)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_WarmSolve, 200)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond);
+// Ipopt (interior point, MUMPS, Gauss-Newton Hessian model, exact adjoint gradient) on the same
+// problem from the same cold start. Tolerance 1e-8 on the (unscaled) KKT error.
+template <int T>
+void BM_P1_Ipopt(benchmark::State& state) {
+  auto p = reference_problem(Box::none);
+  const auto x0 = reference_x0();
+  const std::vector<double> u0 = ddp::testing::repeated_controls<Torque, T>(p->cost.u_ref);
+  ddp::testing::IpoptResult r;
+  for (auto _ : state) {
+    r = ddp::testing::solve_with_ipopt<Torque, T>(*p, x0, u0, 1e-8);
+    benchmark::DoNotOptimize(r.cost);
+  }
+  state.counters["iterations"] = r.iterations;
+  state.counters["converged"] = r.solved();
+  state.counters["cost"] = r.cost;
+}
 
-// ---- reference problem 3: random LQ, nx 14, nu 7, N 100 ------------------------------------------------
-constexpr int kNx = 14, kNu = 7, kN = 100;
-using Lq = LqProblem<double, kNx, kNu, kN>;
+BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::none)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 100, Box::none)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 200, Box::none)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::torque)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 50)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 100)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 200)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 50)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 100)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 200)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P1_Ipopt, 50)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-std::unique_ptr<Lq> random_lq() {
+// ---- paper form (not a reference problem): p* = (0.6, 0, 0.5), dt 0.01, velocity box ----------------
+std::unique_ptr<Paper> paper_problem() {
+  auto p = std::make_unique<Paper>();
+  p->model = model::make_panda<double>();
+  p->dt = 0.01;
+  p->cost.target = Vec3<double>(0.6, 0.0, 0.5);
+  return p;
+}
+
+template <int T, bool kWarm>
+void BM_Paper_Solve(benchmark::State& state) {
+  auto p = paper_problem();
+  auto base = std::make_unique<Solver<Paper, T>>();
+  auto s = std::make_unique<Solver<Paper, T>>();
+  Paper::Data d;
+  const Vec3<double> p_star = p->cost.target;
+  cold_start(base->solution, Vec<double, 7>::Zero());
+  (void)base->solve(*p, p->initial_state(d, model::panda_home<double>()));
+  long k = 0, total_iters = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    if (kWarm) warm_start(s->solution, base->solution.u_bar);
+    else cold_start(s->solution, Vec<double, 7>::Zero());
+    p->cost.target = p_star + kMoves[k % 6];
+    ++k;
+    const auto x0 = p->initial_state(d, model::panda_home<double>());
+    state.ResumeTiming();
+    (void)s->solve(*p, x0);
+    total_iters += s->solution.iterations;
+  }
+  state.counters["iterations"] = double(total_iters) / double(std::max(1L, k));
+}
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, true)->Unit(benchmark::kMillisecond);
+
+// ---- reference problem 3: random LQ, nu 7, N 100 ------------------------------------------------------
+constexpr int kNu = 7, kN = 100;
+template <int NX>
+using Lq = LqProblem<double, NX, kNu, kN>;
+
+template <int NX>
+std::unique_ptr<Lq<NX>> random_lq() {
   std::mt19937 g(42);
   std::normal_distribution<double> n(0.0, 1.0);
   auto rnd = [&](auto& m) {
     for (int j = 0; j < m.cols(); ++j)
       for (int i = 0; i < m.rows(); ++i) m(i, j) = n(g);
   };
-  auto p = std::make_unique<Lq>();
+  auto p = std::make_unique<Lq<NX>>();
   for (int t = 0; t <= kN; ++t) {
     const auto i = static_cast<std::size_t>(t);
-    Mat<double, kNx, kNx> L;
+    Mat<double, NX, NX> L;
     rnd(L);
     p->Q[i] = L * L.transpose();
     if (t == kN) break;
     rnd(p->A[i]);
-    p->A[i] *= 0.1;
+    p->A[i] *= 0.1 * std::sqrt(14.0 / NX);  // nx 14: 0.1; other sizes: the same growth of |x| over N
     p->A[i].diagonal().array() += 1.0;
     rnd(p->B[i]);
     Mat<double, kNu, kNu> M;
@@ -151,98 +249,266 @@ std::unique_ptr<Lq> random_lq() {
   return p;
 }
 
-void BM_Problem3_SolverBackwardPass(benchmark::State& state) {
-  auto p = random_lq();
-  auto s = std::make_unique<Solver<Lq, kN>>();
+template <int NX>
+void BM_P3_SolverBackwardPass(benchmark::State& state) {
+  auto p = random_lq<NX>();
+  auto s = std::make_unique<Solver<Lq<NX>, kN>>();
   s->settings.regularisation_initial = 0;
   cold_start(s->solution, Vec<double, kNu>::Zero());
-  (void)begin(*p, s->settings, s->workspace, s->solution, Vec<double, kNx>::Ones());
+  (void)begin(*p, s->settings, s->workspace, s->solution, Vec<double, NX>::Ones());
+  bool ok = true;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(backward_pass(*p, s->settings, s->workspace, s->solution));
+    ok = backward_pass(*p, s->settings, s->workspace, s->solution);
+    benchmark::DoNotOptimize(ok);
     benchmark::ClobberMemory();
   }
-  state.counters["per_stage_us"] =
-      benchmark::Counter(1e-6 * kN, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["peer_hpipm_per_stage_us"] = 0.70;
-  state.counters["peer_eigen_per_stage_us"] = 2.08;
+  if (!ok) state.SkipWithError("backward pass failed");
 }
 
-// Backward pass + the forward rollout of the new controls (factorisation and solve).
-void BM_Problem3_SolverFactoriseAndSolve(benchmark::State& state) {
-  auto p = random_lq();
-  auto s = std::make_unique<Solver<Lq, kN>>();
+// Backward pass + the forward rollout of the new controls (one factorisation and solve).
+template <int NX>
+void BM_P3_SolverFactoriseAndSolve(benchmark::State& state) {
+  auto p = random_lq<NX>();
+  auto s = std::make_unique<Solver<Lq<NX>, kN>>();
   s->settings.regularisation_initial = 0;
   cold_start(s->solution, Vec<double, kNu>::Zero());
-  (void)begin(*p, s->settings, s->workspace, s->solution, Vec<double, kNx>::Ones());
+  (void)begin(*p, s->settings, s->workspace, s->solution, Vec<double, NX>::Ones());
   for (auto _ : state) {
     benchmark::DoNotOptimize(backward_pass(*p, s->settings, s->workspace, s->solution));
     benchmark::DoNotOptimize(forward_pass(*p, s->workspace, s->solution, 1.0));
     benchmark::ClobberMemory();
   }
-  state.counters["per_stage_us"] =
-      benchmark::Counter(1e-6 * kN, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["peer_hpipm_us"] = 70;
 }
 
-// A plain Riccati recursion (P, K) written three ways, to measure Eigen's product variants.
-enum class Product { plain, noalias, lazy };
-template <Product kP>
-void BM_Problem3_RiccatiKernel(benchmark::State& state) {
-  auto p = random_lq();
-  std::array<Mat<double, kNx, kNx>, kN + 1> P;
-  std::array<Mat<double, kNu, kNx>, kN> K;
-  Mat<double, kNx, kNx> AtP;
-  Mat<double, kNu, kNx> BtP;
+// A bare Riccati recursion P_t = Q + A'PA - G'H^-1 G, H = R + B'PB, G = B'PA, K = -H^-1 G, written four
+// ways. `symmetric` computes only the lower triangle of A'PA (Eigen's triangular product) and
+// subtracts M'M, M = L^-1 G (H = LL'), by selfadjointView().rankUpdate(), then mirrors the triangle.
+enum class Product { plain, noalias, lazy, symmetric };
+
+template <int NX>
+struct Riccati {
+  std::array<Mat<double, NX, NX>, kN + 1> P;
+  std::array<Mat<double, kNu, NX>, kN> K;
+  Mat<double, NX, NX> AtP;
+  Mat<double, kNu, NX> BtP;
   Mat<double, kNu, kNu> H;
-  Mat<double, kNu, kNx> G;
+  Mat<double, kNu, NX> G;
+  Mat<double, kNu, NX> M;
   Eigen::LLT<Mat<double, kNu, kNu>> llt;
-  for (auto _ : state) {
-    P[kN] = p->Q[kN];
+
+  template <Product kP>
+  void run(const Lq<NX>& p) {
+    P[kN] = p.Q[kN];
     for (int t = kN - 1; t >= 0; --t) {
       const auto i = static_cast<std::size_t>(t);
-      const auto& A = p->A[i];
-      const auto& B = p->B[i];
+      const auto& A = p.A[i];
+      const auto& B = p.B[i];
       if constexpr (kP == Product::plain) {
         AtP = A.transpose() * P[i + 1];
         BtP = B.transpose() * P[i + 1];
-        H = p->R[i] + BtP * B;
+        H = p.R[i] + BtP * B;
         G = BtP * A;
         llt.compute(H);
         K[i] = -llt.solve(G);
-        P[i] = p->Q[i] + AtP * A + G.transpose() * K[i];
+        P[i] = p.Q[i] + AtP * A + G.transpose() * K[i];
       } else if constexpr (kP == Product::noalias) {
         AtP.noalias() = A.transpose() * P[i + 1];
         BtP.noalias() = B.transpose() * P[i + 1];
-        H = p->R[i];
+        H = p.R[i];
         H.noalias() += BtP * B;
         G.noalias() = BtP * A;
         llt.compute(H);
         K[i] = -llt.solve(G);
-        P[i] = p->Q[i];
+        P[i] = p.Q[i];
         P[i].noalias() += AtP * A;
         P[i].noalias() += G.transpose() * K[i];
-      } else {
+      } else if constexpr (kP == Product::lazy) {
         AtP = A.transpose().lazyProduct(P[i + 1]);
         BtP = B.transpose().lazyProduct(P[i + 1]);
-        H = p->R[i] + BtP.lazyProduct(B);
+        H = p.R[i] + BtP.lazyProduct(B);
         G = BtP.lazyProduct(A);
         llt.compute(H);
         K[i] = -llt.solve(G);
-        P[i] = p->Q[i] + AtP.lazyProduct(A) + G.transpose().lazyProduct(K[i]);
+        P[i] = p.Q[i] + AtP.lazyProduct(A) + G.transpose().lazyProduct(K[i]);
+      } else {
+        AtP.noalias() = A.transpose() * P[i + 1];
+        BtP.noalias() = B.transpose() * P[i + 1];
+        H = p.R[i];
+        H.noalias() += BtP * B;
+        G.noalias() = BtP * A;
+        llt.compute(H);
+        M = G;
+        llt.matrixL().solveInPlace(M);
+        K[i] = -llt.matrixU().solve(M);
+        P[i] = p.Q[i];
+        P[i].template triangularView<Eigen::Lower>() += AtP * A;
+        P[i].template selfadjointView<Eigen::Lower>().rankUpdate(M.transpose(), -1.0);
+        P[i].template triangularView<Eigen::StrictlyUpper>() = P[i].transpose();
       }
     }
-    benchmark::DoNotOptimize(P[0](0, 0));
+  }
+};
+
+template <int NX, Product kP>
+void BM_P3_Riccati(benchmark::State& state) {
+  auto p = random_lq<NX>();
+  auto r = std::make_unique<Riccati<NX>>();
+  for (auto _ : state) {
+    r->template run<kP>(*p);
+    benchmark::DoNotOptimize(r->P[0](0, 0));
     benchmark::ClobberMemory();
   }
-  state.counters["per_stage_us"] =
-      benchmark::Counter(1e-6 * kN, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  // The variants compute the same recursion: relative difference of P_0 against the default product.
+  auto ref = std::make_unique<Riccati<NX>>();
+  ref->template run<Product::plain>(*p);
+  state.counters["rel_diff_P0"] = (r->P[0] - ref->P[0]).norm() / ref->P[0].norm();
 }
 
-BENCHMARK(BM_Problem3_SolverBackwardPass)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Problem3_SolverFactoriseAndSolve)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::plain)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::noalias)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_Problem3_RiccatiKernel, Product::lazy)->Unit(benchmark::kMicrosecond);
+#define RETRO_P3(NX)                                                                      \
+  BENCHMARK_TEMPLATE(BM_P3_SolverBackwardPass, NX)->Unit(benchmark::kMicrosecond);       \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::plain)->Unit(benchmark::kMicrosecond);   \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::noalias)->Unit(benchmark::kMicrosecond); \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::lazy)->Unit(benchmark::kMicrosecond);    \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::symmetric)->Unit(benchmark::kMicrosecond)
+RETRO_P3(7);
+RETRO_P3(14);
+RETRO_P3(20);
+BENCHMARK_TEMPLATE(BM_P3_SolverFactoriseAndSolve, 14)->Unit(benchmark::kMicrosecond);
+
+// ---- the summary ---------------------------------------------------------------------------------------
+// Collects the median CPU time of every benchmark (Google Benchmark's median aggregate with
+// --benchmark_repetitions, otherwise the median of the runs) and prints the ratios after the table.
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  struct Figure {
+    double cpu_us = 0;
+    std::map<std::string, double> counters;
+  };
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const Run& r : runs) {
+      if (r.error_occurred) continue;
+      const std::string key = r.run_name.function_name;  // no arguments; drops /iterations:N
+      const double us = r.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(r.time_unit) * 1e6;
+      Figure f;
+      f.cpu_us = us;
+      for (const auto& [name, c] : r.counters) f.counters[name] = c.value;
+      if (r.run_type == Run::RT_Aggregate) {
+        if (r.aggregate_name == "median") median_[key] = f;
+      } else {
+        samples_[key].push_back(f);
+      }
+    }
+  }
+
+  void Finalize() override {
+    ConsoleReporter::Finalize();
+    for (auto& [key, v] : samples_) {
+      if (median_.count(key) != 0 || v.empty()) continue;
+      std::sort(v.begin(), v.end(), [](const Figure& a, const Figure& b) { return a.cpu_us < b.cpu_us; });
+      median_[key] = v[v.size() / 2];
+    }
+    print();
+  }
+
+ private:
+  const Figure* get(const std::string& key) const {
+    const auto it = median_.find(key);
+    return it == median_.end() ? nullptr : &it->second;
+  }
+  static double counter(const Figure* f, const char* name) {
+    if (f == nullptr) return std::nan("");
+    const auto it = f->counters.find(name);
+    return it == f->counters.end() ? std::nan("") : it->second;
+  }
+
+  void print() const {
+    std::printf("\n==== summary (median CPU time of this run) ====\n");
+    std::printf("Reference problem 1, torque-form Panda, dt 0.01, no torque box, cold start u = g(q0):\n");
+    std::printf("  %4s %6s %10s %12s %10s %9s %14s %12s | outside (published peer, not run here): %s\n", "T", "iters",
+                "cold ms", "per iter ms", "warm ms", "warm it", "cold-moved ms", "warm speed-up",
+                "iters / cold ms / per iter ms");
+    const int Ts[3] = {50, 100, 200};
+    const int peer_iters[3] = {10, 11, 16};
+    const double peer_cold[3] = {8.3, 19.7, 58.5};
+    const double peer_iter[3] = {0.83, 1.79, 3.66};
+    for (int i = 0; i < 3; ++i) {
+      const std::string t = std::to_string(Ts[i]);
+      const Figure* cold = get("BM_P1_Cold<" + t + ", Box::none>");
+      const Figure* warm = get("BM_P1_Warm<" + t + ">");
+      const Figure* moved = get("BM_P1_ColdMoved<" + t + ">");
+      if (cold == nullptr) continue;
+      const double it = counter(cold, "iterations");
+      std::printf("  %4d %6.0f %10.3f %12.4f %10.3f %9.2f %14.3f %11.2fx | %d / %.1f / %.2f (retro per iter %.2fx faster)\n",
+                  Ts[i], it, cold->cpu_us * 1e-3, cold->cpu_us * 1e-3 / it, warm ? warm->cpu_us * 1e-3 : NAN,
+                  counter(warm, "iterations"), moved ? moved->cpu_us * 1e-3 : NAN,
+                  (warm && moved) ? moved->cpu_us / warm->cpu_us : NAN, peer_iters[i], peer_cold[i], peer_iter[i],
+                  peer_iter[i] / (cold->cpu_us * 1e-3 / it));
+    }
+    if (const Figure* boxed = get("BM_P1_Cold<50, Box::torque>"))
+      std::printf("  T = 50 with the shipped torque box (box-DDP): %.3f ms, %.0f iterations, %.0f clamped nodes\n",
+                  boxed->cpu_us * 1e-3, counter(boxed, "iterations"), counter(boxed, "clamped_nodes"));
+    std::printf("  split per node (us): %4s %12s %9s %8s %8s | outside peer: 10.5 / 3.4 / 3.9 (sum 17.8)\n", "T",
+                "derivatives", "backward", "forward", "sum");
+    for (const int T : {50, 200}) {
+      const std::string t = std::to_string(T);
+      const Figure* d = get("BM_P1_Phase<" + t + ", Phase::derivatives>");
+      const Figure* b = get("BM_P1_Phase<" + t + ", Phase::backward>");
+      const Figure* f = get("BM_P1_Phase<" + t + ", Phase::forward>");
+      if (d == nullptr || b == nullptr || f == nullptr) continue;
+      std::printf("                       %4d %12.2f %9.2f %8.2f %8.2f\n", T, d->cpu_us / T, b->cpu_us / T,
+                  f->cpu_us / T, (d->cpu_us + b->cpu_us + f->cpu_us) / T);
+    }
+    const Figure* ip = get("BM_P1_Ipopt<50>");
+    const Figure* c50 = get("BM_P1_Cold<50, Box::none>");
+    if (ip != nullptr && c50 != nullptr) {
+      const double dc = counter(c50, "cost"), ic = counter(ip, "cost");
+      std::printf("  baseline in this run, Ipopt (same transcription, same start, tol 1e-8), T = 50: %.1f ms, %.0f "
+                  "iterations, converged %.0f, cost %.10g vs DDP %.10g (rel. diff %.2g): DDP %.1fx faster\n",
+                  ip->cpu_us * 1e-3, counter(ip, "iterations"), counter(ip, "converged"), ic, dc,
+                  std::abs(ic - dc) / std::abs(dc), ip->cpu_us / c50->cpu_us);
+    }
+    std::printf("Paper form (not a reference problem), dt 0.01, 5 cm moves around (0.6, 0, 0.5):\n");
+    for (const int T : {50, 200}) {
+      const std::string t = std::to_string(T);
+      const Figure* c = get("BM_Paper_Solve<" + t + ", false>");
+      const Figure* w = get("BM_Paper_Solve<" + t + ", true>");
+      if (c == nullptr || w == nullptr) continue;
+      std::printf("  T %3d: cold %.3f ms (%.1f it, %.4f ms/it), warm %.3f ms (%.1f it): speed-up %.2fx\n", T,
+                  c->cpu_us * 1e-3, counter(c, "iterations"), c->cpu_us * 1e-3 / counter(c, "iterations"),
+                  w->cpu_us * 1e-3, counter(w, "iterations"), c->cpu_us / w->cpu_us);
+    }
+    std::printf("Reference problem 3, random LQ, nu 7, N 100, us per stage; ratio = default product / variant "
+                "(> 1: faster than the default product):\n");
+    std::printf("  %3s %22s %15s %15s %15s %15s | outside (nx 14): HPIPM 0.70, plain Eigen 2.08\n", "nx",
+                "solver backward pass", "default", "noalias", "lazyProduct", "symmetric");
+    for (const int nx : {7, 14, 20}) {
+      const std::string n = std::to_string(nx);
+      const Figure* sb = get("BM_P3_SolverBackwardPass<" + n + ">");
+      const Figure* v[4] = {get("BM_P3_Riccati<" + n + ", Product::plain>"),
+                            get("BM_P3_Riccati<" + n + ", Product::noalias>"),
+                            get("BM_P3_Riccati<" + n + ", Product::lazy>"),
+                            get("BM_P3_Riccati<" + n + ", Product::symmetric>")};
+      if (sb == nullptr || v[0] == nullptr) continue;
+      const double base = v[0]->cpu_us;
+      std::printf("  %3d %9.3f (%5.2fx)    ", nx, sb->cpu_us / kN, base / sb->cpu_us);
+      for (const Figure* f : v) {
+        if (f == nullptr) std::printf(" %15s", "-");
+        else std::printf(" %7.3f (%5.2fx)", f->cpu_us / kN, base / f->cpu_us);
+      }
+      double worst = 0;
+      for (const Figure* f : v) worst = std::max(worst, counter(f, "rel_diff_P0"));
+      std::printf("   max rel. diff of P_0 vs default %.1g\n", worst);
+    }
+    if (const Figure* fs = get("BM_P3_SolverFactoriseAndSolve<14>"))
+      std::printf("  nx 14 solver backward pass + forward rollout (factorise and solve): %.1f us (outside: HPIPM 70)\n",
+                  fs->cpu_us);
+  }
+
+  std::map<std::string, Figure> median_;
+  std::map<std::string, std::vector<Figure>> samples_;
+};
 
 template <typename P, int T>
 void print_footprint(const char* name) {
@@ -254,15 +520,17 @@ void print_footprint(const char* name) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  print_footprint<PandaPaperProblem<double>, 50>("PandaPaperProblem");
-  print_footprint<PandaPaperProblem<double>, 100>("PandaPaperProblem");
-  print_footprint<PandaPaperProblem<double>, 200>("PandaPaperProblem");
+  print_footprint<Paper, 50>("PandaPaperProblem");
+  print_footprint<Paper, 100>("PandaPaperProblem");
+  print_footprint<Paper, 200>("PandaPaperProblem");
   print_footprint<Torque, 50>("PandaTorqueProblem");
   print_footprint<Torque, 100>("PandaTorqueProblem");
   print_footprint<Torque, 200>("PandaTorqueProblem");
+  std::fflush(stdout);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
+  SummaryReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   return 0;
 }
