@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -56,9 +57,14 @@ const Tunable kTunables[] = {
      [](const CatchConfig& c) { return c.planner.hand_velocity_fraction; }},
 };
 
+// Rounded to 12 significant digits: the starting point is then exactly the base config's value (the log
+// map does not round-trip to the last bit) and the written YAML stays readable.
 double to_value(const Tunable& t, double u) {
   u = std::clamp(u, 0.0, 1.0);
-  return t.log_scale ? t.lo * std::pow(t.hi / t.lo, u) : t.lo + u * (t.hi - t.lo);
+  const double v = t.log_scale ? t.lo * std::pow(t.hi / t.lo, u) : t.lo + u * (t.hi - t.lo);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.12g", v);
+  return std::strtod(buf, nullptr);
 }
 double to_unit(const Tunable& t, double v) {
   const double u = t.log_scale ? std::log(std::max(v, 1e-300) / t.lo) / std::log(t.hi / t.lo) : (v - t.lo) / (t.hi - t.lo);
