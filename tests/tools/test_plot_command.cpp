@@ -65,6 +65,12 @@ TEST(PlotCommand, SweepFiguresWithTheTablesCounts) {
     const std::string expect = m + ": caught " + std::to_string(c.first) + " of " + std::to_string(c.second);
     EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out;
   }
+  // without oracle rows there is no regret: the parameter figure has the success panel only
+  const std::string no_oracle = tmp_path("plot_no_oracle.csv"), prefix2 = tmp_path("plot_no_oracle");
+  ASSERT_EQ(run_tool("sweep --throws 1 --methods retro_sensitivity --eta 1,2 -o " + no_oracle).status, 0);
+  const ToolRun r2 = run_tool("plot " + no_oracle + " -o " + prefix2);
+  EXPECT_EQ(r2.status, 0) << r2.out;
+  EXPECT_TRUE(is_png(prefix2 + "-vs-eta.png"));
 }
 
 TEST(PlotCommand, MalformedInputNamesFileLineAndField) {

@@ -158,6 +158,7 @@ std::string param_script(const std::vector<SweepRow>& rows, const Param& p, std:
   const auto order = method_order(rows);
   std::ostringstream g, names;
   std::set<double> values;
+  bool any_regret = false;
   g << "$vs << EOD\n";
   for (std::size_t i = 0; i < order.size(); ++i) {
     names << (i ? " " : "") << order[i];
@@ -171,6 +172,7 @@ std::string param_script(const std::vector<SweepRow>& rows, const Param& p, std:
       if (r.summary.regret) {
         std::get<2>(a) += *r.summary.regret;
         std::get<3>(a) += 1;
+        any_regret = true;
       }
     }
     for (const auto& [v, a] : agg) {
@@ -191,14 +193,16 @@ std::string param_script(const std::vector<SweepRow>& rows, const Param& p, std:
   g << "EOD\n"
     << "names = " << retro::tools::gnuplot_quote(names.str()) << "\n"
     << "set datafile missing 'NaN'\n"
-    << "set multiplot layout 2,1 title 'Catch success and regret against " << p.name << "'\n"
+    << "set multiplot layout " << (any_regret ? 2 : 1) << ",1 title 'Catch success" << (any_regret ? " and regret" : "")
+    << " against " << p.name << (any_regret ? "" : " (no regret: the table has no oracle rows)") << "'\n"
     << "set grid\nset key outside right\n" << (log_x ? "set logscale x\n" : "") << range
     << "set xlabel '" << p.label << "'\n"
     << "set ylabel 'throws caught (%)'\nset yrange [0:105]\n"
     << "plot for [i=0:" << (order.size() - 1) << "] $vs index i using 1:2 with linespoints pt 7 title word(names, i+1)\n"
-    << "set ylabel 'mean regret J - J_oracle (cost units)'\nset autoscale y\n"
-    << "plot for [i=0:" << (order.size() - 1) << "] $vs index i using 1:3 with linespoints pt 7 title word(names, i+1)\n"
-    << "unset multiplot\n";
+    << "set ylabel 'mean regret J - J_oracle (cost units)'\nset autoscale y\n";
+  if (any_regret)
+    g << "plot for [i=0:" << (order.size() - 1) << "] $vs index i using 1:3 with linespoints pt 7 title word(names, i+1)\n";
+  g << "unset multiplot\n";
   return g.str();
 }
 
