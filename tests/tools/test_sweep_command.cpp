@@ -116,7 +116,9 @@ TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
                     s1 = tmp_path("sweep_s1.csv"), m = tmp_path("sweep_merged.csv");
   const std::string common = "sweep --throws 3 --seed 11 --methods oracle,warm_start_mpc,retro_paper --noise-std 0.001,0.004 ";
   ASSERT_EQ(run_tool(common + "--jobs 1 -o " + a).status, 0);
-  ASSERT_EQ(run_tool(common + "--jobs 2 -o " + b).status, 0);
+  const ToolRun r2 = run_tool(common + "--jobs 2 -o " + b);
+  ASSERT_EQ(r2.status, 0) << r2.out;
+  EXPECT_EQ(r2.out.find(" runs ("), std::string::npos) << "progress without a TTY or --progress:\n" << r2.out;
   ASSERT_EQ(run_tool(common + "--shard 0/2 -o " + s0).status, 0);
   const ToolRun r1 = run_tool(common + "--jobs 2 --shard 1/2 --progress -o " + s1);
   ASSERT_EQ(r1.status, 0) << r1.out;
