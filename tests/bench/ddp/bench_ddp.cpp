@@ -9,7 +9,7 @@
 //      Eigen's default product, .noalias(), lazyProduct, and the symmetric form (triangular product,
 //      selfadjointView().rankUpdate()), the default product being the baseline.
 // Also (not a reference problem; issue #4 asks for both forms): the paper form, cold and warm.
-// After Google Benchmark's own table the binary prints a summary: median CPU times, ratios against the
+// After Google Benchmark's own table the binary prints a summary: least CPU times over the repetitions, ratios against the
 // baseline of the same run, and the peers' published figures labelled as outside numbers (the peers are
 // not installed here). Nothing is asserted about time.
 // Compiled twice: bench_ddp (RETRO_ARCH_FLAGS, -mavx2 -mfma) and bench_ddp_native (adds -march=native).
@@ -39,6 +39,10 @@ using namespace retro;
 using namespace retro::ddp;
 using Torque = PandaTorqueProblem<double>;
 using Paper = PandaPaperProblem<double>;
+
+// The least CPU time over the repetitions: the machine this was measured on is shared, and contention
+// only ever adds time, so the minimum is the estimate the summary uses.
+double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
 
 // ---- reference problem 1 ------------------------------------------------------------------------------
 // Box: the shipped torque box |tau| <= tau_max (box-DDP), or none (exactly the reference problem).
@@ -162,23 +166,23 @@ void BM_P1_Ipopt(benchmark::State& state) {
   state.counters["cost"] = r.cost;
 }
 
-BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::none)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Cold, 100, Box::none)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Cold, 200, Box::none)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::torque)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 50)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 100)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 200)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 50)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 100)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 200)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_P1_Ipopt, 50)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::none)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 100, Box::none)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 200, Box::none)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::torque)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 100)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Warm, 200)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 100)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 200)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Ipopt, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of)->Iterations(1);
 
 // ---- paper form (not a reference problem): p* = (0.6, 0, 0.5), dt 0.01, velocity box ----------------
 std::unique_ptr<Paper> paper_problem() {
@@ -212,10 +216,10 @@ void BM_Paper_Solve(benchmark::State& state) {
   }
   state.counters["iterations"] = double(total_iters) / double(std::max(1L, k));
 }
-BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, true)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, false)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 50, true)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, false)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_Paper_Solve, 200, true)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
 
 // ---- reference problem 3: random LQ, nu 7, N 100 ------------------------------------------------------
 constexpr int kNu = 7, kN = 100;
@@ -365,19 +369,19 @@ void BM_P3_Riccati(benchmark::State& state) {
 }
 
 #define RETRO_P3(NX)                                                                      \
-  BENCHMARK_TEMPLATE(BM_P3_SolverBackwardPass, NX)->Unit(benchmark::kMicrosecond);       \
-  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::plain)->Unit(benchmark::kMicrosecond);   \
-  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::noalias)->Unit(benchmark::kMicrosecond); \
-  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::lazy)->Unit(benchmark::kMicrosecond);    \
-  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::symmetric)->Unit(benchmark::kMicrosecond)
+  BENCHMARK_TEMPLATE(BM_P3_SolverBackwardPass, NX)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);       \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::plain)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);   \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::noalias)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of); \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::lazy)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);    \
+  BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::symmetric)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of)
 RETRO_P3(7);
 RETRO_P3(14);
 RETRO_P3(20);
-BENCHMARK_TEMPLATE(BM_P3_SolverFactoriseAndSolve, 14)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_P3_SolverFactoriseAndSolve, 14)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 
 // ---- the summary ---------------------------------------------------------------------------------------
-// Collects the median CPU time of every benchmark (Google Benchmark's median aggregate with
-// --benchmark_repetitions, otherwise the median of the runs) and prints the ratios after the table.
+// Collects the least CPU time of every benchmark over its repetitions (the "min" statistic with
+// --benchmark_repetitions, otherwise the least of the runs) and prints the ratios after the table.
 class SummaryReporter : public benchmark::ConsoleReporter {
  public:
   struct Figure {
@@ -395,7 +399,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       f.cpu_us = us;
       for (const auto& [name, c] : r.counters) f.counters[name] = c.value;
       if (r.run_type == Run::RT_Aggregate) {
-        if (r.aggregate_name == "median") median_[key] = f;
+        if (r.aggregate_name == "min") median_[key] = f;
       } else {
         samples_[key].push_back(f);
       }
@@ -406,8 +410,8 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     ConsoleReporter::Finalize();
     for (auto& [key, v] : samples_) {
       if (median_.count(key) != 0 || v.empty()) continue;
-      std::sort(v.begin(), v.end(), [](const Figure& a, const Figure& b) { return a.cpu_us < b.cpu_us; });
-      median_[key] = v[v.size() / 2];
+      median_[key] = *std::min_element(v.begin(), v.end(),
+                                       [](const Figure& a, const Figure& b) { return a.cpu_us < b.cpu_us; });
     }
     print();
   }
@@ -424,7 +428,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   }
 
   void print() const {
-    std::printf("\n==== summary (median CPU time of this run) ====\n");
+    std::printf("\n==== summary (least CPU time over the repetitions of this run) ====\n");
     std::printf("Reference problem 1, torque-form Panda, dt 0.01, no torque box, cold start u = g(q0):\n");
     std::printf("  %4s %6s %10s %12s %10s %9s %14s %12s | outside (published peer, not run here): %s\n", "T", "iters",
                 "cold ms", "per iter ms", "warm ms", "warm it", "cold-moved ms", "warm speed-up",

@@ -31,7 +31,17 @@ struct LqProblem {
   std::array<Vec<S, NU>, T> u_lower{};
   std::array<Vec<S, NU>, T> u_upper{};
 
+  // Every term starts at zero (Eigen leaves fixed-size matrices uninitialised, so `{}` alone does not)
+  // and the box at +-infinity (none).
   LqProblem() noexcept {
+    for (auto& m : A) m.setZero();
+    for (auto& m : B) m.setZero();
+    for (auto& v : c) v.setZero();
+    for (auto& m : Q) m.setZero();
+    for (auto& m : R) m.setZero();
+    for (auto& m : S_ux) m.setZero();
+    for (auto& v : q) v.setZero();
+    for (auto& v : r) v.setZero();
     for (auto& l : u_lower) l.setConstant(-std::numeric_limits<S>::infinity());
     for (auto& u : u_upper) u.setConstant(std::numeric_limits<S>::infinity());
   }
