@@ -14,7 +14,7 @@ duration_s: 2.5        # s of simulated time per throw
 seed: 1                # run seed of the default throw (sensor noise, dropped frames, outliers)
 
 controller:
-  command_interface: position   # position (the drive's position loop) | torque (computed torque + gravity + friction)
+  command_interface: torque     # torque (computed torque + gravity + friction; the Panda's FCI) | position (the drive's position loop)
   control_period_s: 0.001       # s, the 1 kHz tick
   q_home: [0, -0.785398, 0, -2.356194, 0, 1.570796, 0.785398]   # rad, start and retreat pose (Panda "ready")
   min_fused_observations: 3     # camera frames fused after the track started before the first plan
@@ -85,7 +85,7 @@ camera:                         # the simulated camera (sim_hal, docs/plant.md)
 
 events:                         # plant catch geometry (docs/plant.md)
   catch_radius_m: 0.04          # m: ball centre within this distance of the TCP
-  catch_max_relative_speed_mps: 3.0   # m/s: faster than this the ball bounces off
+  catch_max_relative_speed_mps: 5.0   # m/s: faster than this the ball bounces off (a still hand sees ~5.9 m/s)
 
 throw:                          # the default throw (used without --scenario / --random)
   release_time_s: 0.1           # s

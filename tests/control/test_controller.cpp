@@ -72,6 +72,8 @@ struct RunResult {
 RunResult run(World& w, Method method, Ball ball, std::uint64_t seed, bool check_alloc) {
   control::ControllerSettings<double> cs;
   cs.method = method;
+  // the ideal kinematic arm below goes where it is commanded: the position interface
+  cs.command_interface = control::CommandInterface::position;
   control::InterceptSettings<double> is;
   belief::BallTrackerModel<double> tm;
   tm.settings.measurement_sigma_m = 0.002;

@@ -31,9 +31,8 @@ SimRun run(const std::string& args) {
 
 std::string tmp(const std::string& name) { return ::testing::TempDir() + "retro_sim_" + name; }
 
-// DISABLED: the controller does not yet catch the default throw on the plant (run 2026-12-12: caught=false,
-// retro_sensitivity, 16 adjustments). Issues #7/#8 stay open; re-enable once the main job catches.
-TEST(SimCommand, DISABLED_MainJobCatchesAndWritesTraceAndPlot) {
+// The README's main job: the default config and throw, RETRO sensitivity form, on the CVODE plant.
+TEST(SimCommand, MainJobCatchesAndWritesTraceAndPlot) {
   const std::string png = tmp("catch.png"), csv = tmp("catch.csv");
   std::remove(png.c_str());
   std::remove(csv.c_str());

@@ -66,7 +66,7 @@ struct ThrowSummary {
   std::string scenario;
   std::string method;
   bool caught = false;
-  double miss_distance_m = 0;    // closest TCP-to-ball distance while the ball flew (plant truth)
+  double miss_distance_m = 0;    // closest TCP-to-ball distance of the ball's path (plant truth; sub-tick, linear)
   double intercept_time_s = 0;   // the controller's final intercept time (0 if none)
   std::uint32_t adjustments = 0;
   std::uint32_t replans = 0;

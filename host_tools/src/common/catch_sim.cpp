@@ -407,15 +407,32 @@ class InstrumentedTask final : public hal::PeriodicTask {
     }
     prev_qd_cmd_ = out.qd_cmd;
     have_prev_ = true;
-    if (ps.ball_phase == sim::BallPhase::flying || ps.ball_phase == sim::BallPhase::caught) {
-      const double d = (ps.tcp_position_m - ps.ball_position_m).norm();
-      if (ps.ball_phase == sim::BallPhase::flying && d < miss_) {
-        miss_ = d;
-        // relative speed: TCP velocity from the measured joint velocity
-        Eigen::Matrix<double, 3, 7> J;
-        model::tcp_position_jacobian(world_.arm, world_.data, ps.q, J);
-        rel_speed_ = (ps.ball_velocity_mps - J * ps.qd).norm();
+    if (ps.ball_phase == sim::BallPhase::flying) {
+      // Closest approach within the coming tick, not only at the tick: at 5 m/s the ball moves 5 mm per
+      // tick, and a caught ball leaves the flying phase inside the catch sphere between two ticks. The
+      // relative motion is taken as linear over the tick: min over tau in [0, dt] of |d + tau v_rel|.
+      Eigen::Matrix<double, 3, 7> J;
+      model::tcp_position_jacobian(world_.arm, world_.data, ps.q, J);
+      const Eigen::Vector3d d = ps.ball_position_m - ps.tcp_position_m;
+      const Eigen::Vector3d v_rel = ps.ball_velocity_mps - J * ps.qd;
+      const double vv = v_rel.squaredNorm();
+      double tau = vv > 0.0 ? -d.dot(v_rel) / vv : 0.0;
+      tau = std::clamp(tau, 0.0, cfg_.controller.control_period_s);
+      const double dmin = (d + tau * v_rel).norm();
+      if (dmin < miss_) {
+        miss_ = dmin;
+        rel_speed_ = v_rel.norm();
       }
+      last_d_ = d;
+      last_v_rel_ = v_rel;
+      was_flying_ = true;
+    } else if (ps.ball_phase == sim::BallPhase::caught && was_flying_) {
+      // Caught at the entry of the catch sphere: report the closest approach the ball's path (linear over
+      // at most 20 ms from the last flying tick) makes, so the miss distance measures the aim, not the radius.
+      const double vv = last_v_rel_.squaredNorm();
+      const double tau = vv > 0.0 ? std::clamp(-last_d_.dot(last_v_rel_) / vv, 0.0, 0.02) : 0.0;
+      miss_ = std::min(miss_, (last_d_ + tau * last_v_rel_).norm());
+      was_flying_ = false;
     }
     // terminal cost at the controller's intercept time, on the measured state, against the truth
     if (c_.has_intercept() && !terminal_done_ && t >= c_.intercept().time_s) {
@@ -467,6 +484,9 @@ class InstrumentedTask final : public hal::PeriodicTask {
   std::vector<TraceRow>* trace_;
   Eigen::Matrix<double, 7, 1> prev_qd_cmd_ = Eigen::Matrix<double, 7, 1>::Zero();
   bool have_prev_ = false;
+  Eigen::Vector3d last_d_ = Eigen::Vector3d::Zero();      // ball - TCP at the last flying tick, m
+  Eigen::Vector3d last_v_rel_ = Eigen::Vector3d::Zero();  // ball velocity relative to the TCP there, m/s
+  bool was_flying_ = false;
 };
 
 }  // namespace

@@ -25,10 +25,9 @@
 #include <cstdint>
 #include <limits>
 
-#include <Eigen/Cholesky>
-
 #include "retro/belief/ball_tracker.hpp"
 #include "retro/belief/belief_trajectory.hpp"
+#include "retro/belief/kl_divergence.hpp"
 #include "retro/control/command_limits.hpp"
 #include "retro/control/controller_types.hpp"
 #include "retro/control/intercept.hpp"
@@ -452,20 +451,11 @@ class CatchingController {
     return best;
   }
 
-  // KL(post || prior) of two 3-D Gaussians (closed form; non-positive-definite input gives 0).
+  // KL(post || prior) from the belief module (one implementation for the controller and the adjustment);
+  // a non-finite result (which the belief module reports through its status) counts as no shift.
   [[nodiscard]] static S belief_kl(const belief::Gaussian3<S>& post, const belief::Gaussian3<S>& prior) noexcept {
-    const Eigen::LLT<Mat3<S>> lp(prior.covariance);
-    const Eigen::LLT<Mat3<S>> lq(post.covariance);
-    if (lp.info() != Eigen::Success || lq.info() != Eigen::Success) return S(0);
-    const Mat3<S> a = lp.solve(post.covariance);
-    const Vec3<S> d = prior.mean - post.mean;
-    const Vec3<S> ad = lp.solve(d);
-    const Mat3<S> Lp = lp.matrixL();
-    const Mat3<S> Lq = lq.matrixL();
-    using std::log;
-    S logdet = S(0);
-    for (int i = 0; i < 3; ++i) logdet += S(2) * (log(Lp(i, i)) - log(Lq(i, i)));
-    const S kl = S(0.5) * (a.trace() + d.dot(ad) - S(3) + logdet);
+    belief::KlStatus st = belief::KlStatus::ok;
+    const S kl = belief::kl_divergence(post, prior, st);
     return is_finite(kl) && kl > S(0) ? kl : S(0);
   }
 

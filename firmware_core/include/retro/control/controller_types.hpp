@@ -94,7 +94,10 @@ enum class CommandInterface : std::uint8_t {
 template <typename Scalar>
 struct ControllerSettings {
   Method method = Method::retro_sensitivity;
-  CommandInterface command_interface = CommandInterface::position;
+  // torque by default: the Panda's own 1 kHz interface (FCI) is torque, and the computed-torque law
+  // cancels the inertia that a drive position loop (no inertia feedforward) lags behind: on 100 random
+  // throws the closest approach was within 40 mm in 84 % (torque) against 58 % (position); docs/controller.md.
+  CommandInterface command_interface = CommandInterface::torque;
   Scalar control_period_s = Scalar(0.001);  // s, the 1 kHz tick
   Vec<Scalar, 7> q_home = (Vec<Scalar, 7>() << Scalar(0), Scalar(-0.785398), Scalar(0), Scalar(-2.356194), Scalar(0),
                            Scalar(1.570796), Scalar(0.785398))

@@ -74,7 +74,10 @@ struct IntegratorConfig {
 // Geometry of the events found by CVODE root finding (docs/plant.md, "Events").
 struct EventConfig {
   double catch_radius_m = 0.04;                // ball centre within this distance of the TCP
-  double catch_max_relative_speed_mps = 3.0;   // faster than this: ball_catch_too_fast (bounces off)
+  // Faster than this relative to the hand: ball_catch_too_fast (bounces off). 5 m/s: a thrown ball
+  // arrives at 5.3 to 6.5 m/s (the throw distribution; a hand held still sees a median 5.9 m/s), so a
+  // catch needs the hand to move with the ball; docs/plant.md.
+  double catch_max_relative_speed_mps = 5.0;
   Eigen::Vector3d catch_offset_m{0.0, 0.0, 0.0};  // catch point in the TCP frame, m
   double floor_height_m = 0.0;                 // z of the floor in the base frame
   double link_margin_m = 0.01;                 // link spheres within this distance trigger an event
