@@ -6,12 +6,18 @@ include(RetroTesting)
 
 add_subdirectory(support)
 
+# Areas whose tests run only in Release (their labels are excluded from the sanitizer suite, see
+# host_tools/bootstrap.sh): skipping them in a Sanitize tree saves CI building what it never runs (the
+# embedded host program alone took 18 min to compile with ASan on the 2-core machine).
+set(RETRO_RELEASE_ONLY_TEST_AREAS embedded vm install)
+
 file(GLOB children LIST_DIRECTORIES true CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*")
 list(SORT children)
 foreach(child IN LISTS children)
   get_filename_component(name "${child}" NAME)
   if(IS_DIRECTORY "${child}" AND EXISTS "${child}/CMakeLists.txt"
-     AND NOT name STREQUAL "support" AND NOT name STREQUAL "bench")
+     AND NOT name STREQUAL "support" AND NOT name STREQUAL "bench"
+     AND NOT (CMAKE_BUILD_TYPE STREQUAL "Sanitize" AND name IN_LIST RETRO_RELEASE_ONLY_TEST_AREAS))
     add_subdirectory("${child}")
   endif()
 endforeach()
