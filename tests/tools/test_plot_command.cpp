@@ -23,7 +23,10 @@ TEST(PlotCommand, TraceFigureFromASimTrace) {
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(is_png(png));
   EXPECT_NE(r.out.find("warm_start_mpc"), std::string::npos) << r.out;  // the method, from the meta lines
-  EXPECT_NE(r.out.find("2501 ticks"), std::string::npos) << r.out;     // 2.5 s at 1 kHz
+  std::size_t rows = 0;  // data rows of the trace: the ticks the figure shows
+  for (const auto& l : lines_of(read_file(csv))) rows += (!l.empty() && l[0] != '#' && l[0] != 't') ? 1 : 0;
+  EXPECT_GT(rows, 500u);  // the run lasts until the ball lands at least (> 0.5 s at 1 kHz)
+  EXPECT_NE(r.out.find("trace: " + std::to_string(rows) + " ticks"), std::string::npos) << r.out;
   for (const char* suffix : {".tmp", ".gp.tmp", ".data.tmp"}) EXPECT_FALSE(exists(png + suffix)) << suffix;
   // a trace without the meta lines (the format before them) still plots
   std::string old;
