@@ -87,9 +87,10 @@ void BM_P1_Cold(benchmark::State& state) {
   state.counters["clamped_nodes"] = clamped_nodes<T>(s->solution);
 }
 
-// Warm re-solve after a 5 cm move along +-x, +-y, +-z (cycled), from the plan converged on p*.
-template <int T>
-void BM_P1_Warm(benchmark::State& state) {
+// Re-solve after a 5 cm move along +-x, +-y, +-z (cycled): warm from the plan converged on p*, or cold
+// (the "multiple-run" baseline of the warm re-solve).
+template <int T, bool kWarm>
+void BM_P1_Resolve(benchmark::State& state) {
   auto p = reference_problem(Box::none);
   auto base = std::make_unique<Solver<Torque, T>>();
   auto s = std::make_unique<Solver<Torque, T>>();
@@ -100,28 +101,8 @@ void BM_P1_Warm(benchmark::State& state) {
   long k = 0, total_iters = 0, converged = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    warm_start(s->solution, base->solution.u_bar);
-    p->cost.target = p_star + kMoves[k % 6];
-    ++k;
-    state.ResumeTiming();
-    converged += s->solve(*p, x0) == SolverStatus::converged;
-    total_iters += s->solution.iterations;
-  }
-  state.counters["iterations"] = double(total_iters) / double(std::max(1L, k));
-  state.counters["converged"] = double(converged) / double(std::max(1L, k));
-}
-
-// The "multiple-run" baseline of the warm re-solve: a cold solve of the same moved targets.
-template <int T>
-void BM_P1_ColdMoved(benchmark::State& state) {
-  auto p = reference_problem(Box::none);
-  auto s = std::make_unique<Solver<Torque, T>>();
-  const auto x0 = reference_x0();
-  const Vec3<double> p_star = p->cost.target;
-  long k = 0, total_iters = 0, converged = 0;
-  for (auto _ : state) {
-    state.PauseTiming();
-    cold_start(s->solution, p->cost.u_ref);
+    if constexpr (kWarm) warm_start(s->solution, base->solution.u_bar);
+    else cold_start(s->solution, p->cost.u_ref);
     p->cost.target = p_star + kMoves[k % 6];
     ++k;
     state.ResumeTiming();
@@ -170,12 +151,12 @@ BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::none)->Unit(benchmark::kMillisecond)->Co
 BENCHMARK_TEMPLATE(BM_P1_Cold, 100, Box::none)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Cold, 200, Box::none)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Cold, 50, Box::torque)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 100)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_Warm, 200)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 100)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
-BENCHMARK_TEMPLATE(BM_P1_ColdMoved, 200)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 50, true)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 100, true)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 200, true)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 50, false)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 100, false)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Resolve, 200, false)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
@@ -440,8 +421,8 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     for (int i = 0; i < 3; ++i) {
       const std::string t = std::to_string(Ts[i]);
       const Figure* cold = get("BM_P1_Cold<" + t + ", Box::none>");
-      const Figure* warm = get("BM_P1_Warm<" + t + ">");
-      const Figure* moved = get("BM_P1_ColdMoved<" + t + ">");
+      const Figure* warm = get("BM_P1_Resolve<" + t + ", true>");
+      const Figure* moved = get("BM_P1_Resolve<" + t + ", false>");
       if (cold == nullptr) continue;
       const double it = counter(cold, "iterations");
       std::printf("  %4d %6.0f %10.3f %12.4f %10.3f %9.2f %14.3f %11.2fx | %d / %.1f / %.2f (retro per iter %.2fx faster)\n",
