@@ -634,7 +634,7 @@ std::string write_trace_plot(const std::string& png_path, const std::vector<Trac
     char title[256];
     std::snprintf(title, sizeof title, "%s, %s: %s, miss %.1f mm", summary.scenario.c_str(), summary.method.c_str(),
                   summary.caught ? "caught" : "not caught", summary.miss_distance_m * 1e3);
-    g << "set terminal pngcairo size 1400,1000 font ',11'\n"
+    g << "set terminal pngcairo size 1400,1000 font ',11' noenhanced\n"  // noenhanced: '_' in method names is not a subscript
       << "set output '" << tmp_png << "'\n"
       << "set datafile missing 'NaN'\n"
       << "set multiplot layout 2,2 title '" << title << "'\n"
