@@ -1,10 +1,11 @@
-# End-to-end tests of the host tools `retro sweep`, `retro plot`, `retro replay` and `retro tune`
+# End-to-end tests of the host tools `retro sim` (the README's main job), `retro sweep`, `retro plot`,
+# `retro replay` and `retro tune`
 # (issue #8): one executable (few translation units). They run the `retro` binary on small cases (needs sim_hal and
 # gnuplot for the plots). Label long: the CVODE runs are slow under the sanitizers (they run in Release).
 find_package(nlohmann_json 3.10 QUIET)
 if(TARGET retro AND TARGET sim_hal AND TARGET nlohmann_json::nlohmann_json)
   retro_add_test(test_tools_commands
-                 SOURCES test_sweep_command.cpp test_plot_command.cpp test_replay_command.cpp
+                 SOURCES test_sim_command.cpp test_sweep_command.cpp test_plot_command.cpp test_replay_command.cpp
                          test_tune_command.cpp
                  LIBS nlohmann_json::nlohmann_json LABELS tools long)
   target_compile_definitions(test_tools_commands PRIVATE RETRO_BIN="$<TARGET_FILE:retro>"

@@ -3,6 +3,8 @@
 // with a message naming the file, line and field.
 #include <gtest/gtest.h>
 
+#include "tool_run.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
@@ -12,22 +14,10 @@
 
 namespace {
 
-struct SimRun {
-  int status = -1;
-  std::string out;
-};
+using retro_tools_test::run_tool;
+using SimRun = retro_tools_test::ToolRun;
 
-SimRun run(const std::string& args) {
-  const std::string cmd = std::string(RETRO_BIN) + " sim " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  SimRun r;
-  if (p == nullptr) return r;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p) != nullptr) r.out += buf;
-  const int rc = pclose(p);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return r;
-}
+SimRun run(const std::string& args) { return run_tool("sim " + args); }
 
 std::string tmp(const std::string& name) { return ::testing::TempDir() + "retro_sim_" + name; }
 
