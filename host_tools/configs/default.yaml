@@ -18,7 +18,7 @@ controller:
   control_period_s: 0.001       # s, the 1 kHz tick
   q_home: [0, -0.785398, 0, -2.356194, 0, 1.570796, 0.785398]   # rad, start and retreat pose (Panda "ready")
   min_fused_observations: 3     # camera frames fused after the track started before the first plan
-  kl_threshold: 0.5             # lambda (nats): adjust / re-plan when max_t KL(posterior_t || prior_t) exceeds it
+  kl_threshold: 0.594           # lambda (nats): adjust / re-plan when max_t KL(posterior_t || prior_t) exceeds it (retro tune)
   plan_iterations_per_tick: 2   # DDP iterations per 1 kHz tick (time slicing: no tick overruns)
   plan_max_ticks: 60            # ticks of planning before the plan starts (the plan starts this far ahead)
   warm_iterations: 2            # warm_start_mpc: DDP iterations per camera frame (one per tick)
@@ -48,7 +48,7 @@ intercept:                      # where and when the hand meets the ball (contro
 planner:                        # the DDP catch problem (control/catch_problem.hpp)
   weights:
     position: 20000             # w_p (1/m^2): terminal |tcp - intercept|^2 / 2
-    velocity: 20                # w_v (s^2/m^2): terminal |J qd - v_hand|^2 / 2
+    velocity: 3.4               # w_v (s^2/m^2): terminal |J qd - v_hand|^2 / 2 (retro tune)
     acceleration: 0.002         # r: running dt |qdd|^2 / 2
     joint_box: 1000             # penalty outside [q_min + margin, q_max - margin]
     joint_margin_rad: 0.1       # rad

@@ -31,7 +31,9 @@ namespace retro::control {
 template <typename S>
 struct CatchCostWeights {
   S position = S(2e4);          // w_p, 1/m^2 (cost units per m^2 of terminal position error)
-  S velocity = S(20);           // w_v, s^2/m^2
+  // w_v, s^2/m^2. 3.4 from `retro tune` (kl_threshold, velocity_weight; 10 throws, seed 1); on 200 held-out
+  // throws (seed 1000) with lambda 0.594 it raised RETRO's catches from 139 to 154 (docs/controller.md).
+  S velocity = S(3.4);
   S acceleration = S(2e-3);     // r, per (rad/s^2)^2 per second
   S joint_box = S(1e3);         // w_q, per rad^2 (outside [q_min + margin, q_max - margin])
   S joint_margin_rad = S(0.1);  // rad

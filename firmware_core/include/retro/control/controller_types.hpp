@@ -107,7 +107,8 @@ struct ControllerSettings {
 
   // belief and planning
   int min_fused_observations = 3;       // fused camera frames (after the track started) before the first plan
-  Scalar kl_threshold = Scalar(0.5);    // lambda: adjust / re-plan when max_t KL_t exceeds it (nats)
+  // lambda: adjust / re-plan when max_t KL_t exceeds it (nats); 0.594 from `retro tune` (see catch_problem.hpp)
+  Scalar kl_threshold = Scalar(0.594);
   int plan_iterations_per_tick = 2;     // DDP backward+forward passes per 1 kHz tick (time slicing)
   int plan_max_ticks = 60;              // planning ticks before the plan starts (the plan starts this far ahead)
   int warm_iterations = 2;              // warm_start_mpc: DDP iterations per observation
