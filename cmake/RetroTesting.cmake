@@ -10,6 +10,11 @@ function(retro_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # Tests labelled long run in Release only (host_tools/bootstrap.sh excludes the label from the
+  # sanitizer suite), so a Sanitize tree does not spend CI minutes compiling them.
+  if(CMAKE_BUILD_TYPE STREQUAL "Sanitize" AND "long" IN_LIST ARG_LABELS)
+    return()
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE retro::test_support retro::firmware_core ${ARG_LIBS}
                         GTest::gmock GTest::gtest_main)

@@ -8,6 +8,8 @@ if(TARGET retro AND TARGET sim_hal AND TARGET nlohmann_json::nlohmann_json)
                  SOURCES test_sim_command.cpp test_sweep_command.cpp test_plot_command.cpp test_replay_command.cpp
                          test_tune_command.cpp
                  LIBS nlohmann_json::nlohmann_json LABELS tools long)
+endif()
+if(TARGET test_tools_commands)  # not in a Sanitize tree (label long)
   target_compile_definitions(test_tools_commands PRIVATE RETRO_BIN="$<TARGET_FILE:retro>"
                              RETRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_tools_commands retro)
