@@ -14,6 +14,8 @@
 #include "retro/belief/belief_trajectory.hpp"
 #include "retro/belief/gmm_predictor.hpp"
 #include "retro/belief/intercept.hpp"
+#include "retro/belief/intercept_ik.hpp"
+#include "retro/model/panda.hpp"
 #include "retro_test/allocation_counter.hpp"
 #include "retro_test/bit_hash.hpp"
 #include "retro_tools/ball_flight_sim.hpp"
@@ -435,6 +437,50 @@ TEST(Intercept, WorkspaceDepthAndCriteria) {
   EXPECT_EQ(rb::choose_intercept(m, d, s, 0.0, c), rb::InterceptStatus::no_track);
   d.state = rb::TrackState::tracking;
   EXPECT_EQ(rb::choose_intercept(m, d, s, std::nan(""), c), rb::InterceptStatus::invalid_argument);
+}
+
+TEST(Intercept, InverseKinematicsFeasibilityCheck) {
+  // Targets made by forward kinematics of random in-limit configurations are reachable; the IK answer is
+  // checked by forward kinematics again and against the joint limits. Far or non-finite targets fail.
+  const auto arm = retro::model::make_panda<double>();
+  retro::model::ArmData<double> data;
+  const rb::IkCheckSettings<double> s;
+  const auto home = retro::model::panda_home<double>();
+  std::mt19937_64 rng(31);
+  int ok = 0;
+  constexpr int kTargets = 100;
+  for (int i = 0; i < kTargets; ++i) {
+    retro::model::JointVec<double> q;
+    for (int j = 0; j < 7; ++j) q(j) = std::uniform_real_distribution<double>(arm.q_min(j) + 0.1, arm.q_max(j) - 0.1)(rng);
+    ASSERT_EQ(retro::model::forward_kinematics(arm, data, q), retro::model::ModelStatus::ok);
+    const Eigen::Vector3d target = data.tcp_position;
+    retro::model::JointVec<double> q_out;
+    double residual = 0.0;
+    if (rb::ik_position_feasible(arm, data, target, home, s, q_out, residual) != rb::IkStatus::ok) continue;
+    ++ok;
+    EXPECT_LE(residual, s.tolerance_m);
+    EXPECT_TRUE(((q_out.array() >= arm.q_min.array() + s.limit_margin_rad - 1e-12) &&
+                 (q_out.array() <= arm.q_max.array() - s.limit_margin_rad + 1e-12)).all());
+    ASSERT_EQ(retro::model::forward_kinematics(arm, data, q_out), retro::model::ModelStatus::ok);
+    EXPECT_LE((data.tcp_position - target).norm(), s.tolerance_m);
+  }
+  EXPECT_GE(ok, 95);
+  retro::model::JointVec<double> q_out;
+  double residual = 0.0;
+  EXPECT_EQ(rb::ik_position_feasible(arm, data, Eigen::Vector3d(2.0, 0.0, 0.5), home, s, q_out, residual),
+            rb::IkStatus::not_converged);
+  EXPECT_GT(residual, 0.9);  // reach ~0.855 m from the shoulder: at least 2 - 0.86 - 0.2 away
+  EXPECT_EQ(rb::ik_position_feasible(arm, data, Eigen::Vector3d(std::nan(""), 0.0, 0.5), home, s, q_out, residual),
+            rb::IkStatus::invalid_input);
+  EXPECT_TRUE(retro::all_finite(q_out));
+  // verify_intercept_ik: a reachable choice stays ok, an out-of-reach one becomes ik_infeasible.
+  rb::InterceptChoice<double> c;
+  c.status = rb::InterceptStatus::ok;
+  c.point.mean = Eigen::Vector3d(0.5, 0.1, 0.5);
+  EXPECT_EQ(rb::verify_intercept_ik(arm, data, home, s, c, q_out), rb::InterceptStatus::ok);
+  c.point.mean = Eigen::Vector3d(0.0, 0.0, 1.5);
+  EXPECT_EQ(rb::verify_intercept_ik(arm, data, home, s, c, q_out), rb::InterceptStatus::ik_infeasible);
+  RETRO_EXPECT_NO_ALLOCATION((void)rb::ik_position_feasible(arm, data, Eigen::Vector3d(0.4, 0.2, 0.6), home, s, q_out, residual));
 }
 
 }  // namespace
