@@ -96,7 +96,8 @@ struct ControllerSettings {
   Method method = Method::retro_sensitivity;
   // torque by default: the Panda's own 1 kHz interface (FCI) is torque, and the computed-torque law
   // cancels the inertia that a drive position loop (no inertia feedforward) lags behind: on 100 random
-  // throws the closest approach was within 40 mm in 84 % (torque) against 58 % (position); docs/controller.md.
+  // throws the median miss was 10.1 mm (torque) against 17.8 mm (position), 83 against 82 caught;
+  // docs/controller.md.
   CommandInterface command_interface = CommandInterface::torque;
   Scalar control_period_s = Scalar(0.001);  // s, the 1 kHz tick
   Vec<Scalar, 7> q_home = (Vec<Scalar, 7>() << Scalar(0), Scalar(-0.785398), Scalar(0), Scalar(-2.356194), Scalar(0),
