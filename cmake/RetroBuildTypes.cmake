@@ -1,11 +1,13 @@
 # The Sanitize build type: AddressSanitizer + UndefinedBehaviorSanitizer, any finding is fatal.
 # -O1 keeps the sanitizer suite fast enough for CI while leaving stack traces readable.
+# -g1 (line tables, no variable info) is all the sanitizers' symbolised stack traces need; it compiled
+# tests/adjust/test_adjust.cpp in 98 s instead of 135 s with -g (GCC 12, this 2-core machine).
 # -Wno-maybe-uninitialized: GCC documents that the sanitizers' instrumentation makes this
 # flow-sensitive warning report false positives; at -O1 + ASan GCC 12 flags Eigen's own
 # product evaluators (AssignEvaluator.h:951, srcEvaluator). The Release build keeps the warning,
 # and the sanitizers themselves catch real uninitialised-pointer use at run time.
 set(CMAKE_CXX_FLAGS_SANITIZE
-    "-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wno-maybe-uninitialized"
+    "-O1 -g1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wno-maybe-uninitialized"
     CACHE STRING "Flags for the Sanitize build type" FORCE)
 set(CMAKE_EXE_LINKER_FLAGS_SANITIZE "-fsanitize=address,undefined" CACHE STRING "" FORCE)
 set(CMAKE_SHARED_LINKER_FLAGS_SANITIZE "-fsanitize=address,undefined" CACHE STRING "" FORCE)

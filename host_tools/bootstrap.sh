@@ -64,12 +64,15 @@ case "${1:-}" in
     install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
     mkdir -p build
     log "Release build"
-    configure build/release Release
+    configure build/release Release -DRETRO_BENCH_NATIVE=OFF
     timed build cmake --build build/release -j "$jobs"
     log "Release test suite"
     timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
     log "AddressSanitizer + UndefinedBehaviorSanitizer build"
-    configure build/sanitize Sanitize -DRETRO_HEADER_CHECK=OFF -DRETRO_BUILD_BENCHMARKS=OFF
+    # The retro tool's own tests (labels tools, long) run in Release only, so the sanitizer tree does
+    # not build the tool: it was half of that tree's compile time (plan.cpp alone 298 s under ASan).
+    configure build/sanitize Sanitize -DRETRO_HEADER_CHECK=OFF -DRETRO_BUILD_BENCHMARKS=OFF \
+      -DRETRO_BUILD_HOST_TOOLS=OFF
     timed build cmake --build build/sanitize -j "$jobs"
     log "Sanitizer test suite (labels long, install, vm and embedded run in Release only)"
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1

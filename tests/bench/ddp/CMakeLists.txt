@@ -4,6 +4,11 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 retro_add_benchmark(bench_ddp SOURCES bench_ddp.cpp LIBS PkgConfig::IPOPT)
-retro_add_benchmark(bench_ddp_native SOURCES bench_ddp.cpp LIBS PkgConfig::IPOPT)
-# GCC 12 reports a false -Wmaybe-uninitialized inside its own avx512fintrin.h at -march=native.
-target_compile_options(bench_ddp_native PRIVATE -march=native -Wno-maybe-uninitialized)
+# A -march=native binary is only meaningful on the machine that built it, so CI (host_tools/bootstrap.sh)
+# turns it off and saves the longest compile of the tree (133 s); by hand it is on.
+option(RETRO_BENCH_NATIVE "Also build bench_ddp_native (-march=native) for the flags comparison" ON)
+if(RETRO_BENCH_NATIVE)
+  retro_add_benchmark(bench_ddp_native SOURCES bench_ddp.cpp LIBS PkgConfig::IPOPT)
+  # GCC 12 reports a false -Wmaybe-uninitialized inside its own avx512fintrin.h at -march=native.
+  target_compile_options(bench_ddp_native PRIVATE -march=native -Wno-maybe-uninitialized)
+endif()
