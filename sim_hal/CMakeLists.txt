@@ -13,7 +13,8 @@ add_library(sim_hal STATIC
   src/lockstep_clock.cpp
   src/lockstep_runner.cpp
   src/ball_throw.cpp
-  src/scenario.cpp)
+  src/scenario.cpp
+  src/fault_injection.cpp)
 add_library(retro::sim_hal ALIAS sim_hal)
 target_include_directories(sim_hal PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

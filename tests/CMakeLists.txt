@@ -11,13 +11,17 @@ add_subdirectory(support)
 # embedded host program alone took 18 min to compile with ASan on the 2-core machine).
 set(RETRO_RELEASE_ONLY_TEST_AREAS embedded vm install)
 
+# A developer building one area can leave others out (e.g. -DRETRO_SKIP_TEST_AREAS="embedded;vm").
+set(RETRO_SKIP_TEST_AREAS "" CACHE STRING "Folder names under tests/ not to configure")
+
 file(GLOB children LIST_DIRECTORIES true CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*")
 list(SORT children)
 foreach(child IN LISTS children)
   get_filename_component(name "${child}" NAME)
   if(IS_DIRECTORY "${child}" AND EXISTS "${child}/CMakeLists.txt"
      AND NOT name STREQUAL "support" AND NOT name STREQUAL "bench"
-     AND NOT (CMAKE_BUILD_TYPE STREQUAL "Sanitize" AND name IN_LIST RETRO_RELEASE_ONLY_TEST_AREAS))
+     AND NOT (CMAKE_BUILD_TYPE STREQUAL "Sanitize" AND name IN_LIST RETRO_RELEASE_ONLY_TEST_AREAS)
+     AND NOT name IN_LIST RETRO_SKIP_TEST_AREAS)
     add_subdirectory("${child}")
   endif()
 endforeach()

@@ -2,3 +2,4 @@
 # (The end-to-end test of `retro sim` on the plant lives with the other tool tests in tests/tools.)
 retro_add_test(test_control_limits SOURCES test_command_limits.cpp LABELS control)
 retro_add_test(test_control_controller SOURCES test_controller.cpp LABELS control)
+retro_add_test(test_control_event_log SOURCES test_event_log.cpp LABELS control)

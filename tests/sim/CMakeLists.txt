@@ -4,3 +4,5 @@ retro_add_test(sim_plant_test SOURCES test_plant_physics.cpp LIBS retro::sim_hal
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_runner.cpp)
   retro_add_test(sim_runner_test SOURCES test_sim_runner.cpp LIBS retro::sim_hal LABELS sim)
 endif()
+# The fault campaign on the plant (docs/faults.md): one injected fault per case, the reaction asserted.
+retro_add_test(sim_fault_test SOURCES test_fault_injection.cpp LIBS retro::sim_hal LABELS sim faults)

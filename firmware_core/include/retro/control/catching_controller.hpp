@@ -28,6 +28,7 @@
 #include "retro/belief/ball_tracker.hpp"
 #include "retro/belief/belief_trajectory.hpp"
 #include "retro/belief/kl_divergence.hpp"
+#include "retro/control/event_log.hpp"
 #include "retro/control/command_limits.hpp"
 #include "retro/control/controller_types.hpp"
 #include "retro/control/intercept.hpp"
@@ -137,6 +138,9 @@ class CatchingController {
     have_obs_ = false;
     last_joint_stamp_s_ = S(0);
     joint_stamp_age_s_ = S(0);
+    last_q_.setZero();
+    have_last_q_ = false;
+    events_.clear();
   }
 
   // Oracle method: the true intercept (time and point from the simulator's exact ball path).
@@ -147,6 +151,16 @@ class CatchingController {
 
   // One control period. Always writes a finite, admissible command into `out`.
   void tick(const TickInput<S>& in, TickOutput<S>& out) noexcept {
+    const ControllerState state_before = state_;
+    step(in, out);
+    if (state_ != state_before) events_.record(in.now_s, state_before, state_, fault_);
+  }
+
+  [[nodiscard]] ControllerState state() const noexcept { return state_; }
+
+ private:
+  // The body of tick() (tick() adds the event log around it).
+  void step(const TickInput<S>& in, TickOutput<S>& out) noexcept {
     ++stats_.ticks;
     const S dt = settings_.control_period_s;
     out.interface = settings_.command_interface;
@@ -273,7 +287,7 @@ class CatchingController {
     emit(in, q_request, out);
   }
 
-  [[nodiscard]] ControllerState state() const noexcept { return state_; }
+ public:
   [[nodiscard]] FaultReason fault() const noexcept { return fault_; }
   [[nodiscard]] const ControllerStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const PlanT& plan() const noexcept { return plan_; }
@@ -283,6 +297,8 @@ class CatchingController {
   [[nodiscard]] const BeliefT& prior_belief() const noexcept { return prior_; }
   [[nodiscard]] S last_max_kl() const noexcept { return last_max_kl_; }
   [[nodiscard]] const ControllerSettings<S>& settings() const noexcept { return settings_; }
+  // Every state transition with its time and fault (event_log.hpp); cleared by configure()/reset().
+  [[nodiscard]] const EventLog<S>& events() const noexcept { return events_; }
 
  private:
   void enter_fault(FaultReason r) noexcept {
@@ -305,6 +321,16 @@ class CatchingController {
       return;
     }
     if (in.joint_stamp_s > last_joint_stamp_s_) {
+      // A fresh sample: it must be reachable from the last one at the arm's speed (an encoder jump is not).
+      if (have_last_q_) {
+        const S bound = settings_.joint_jump_rad + settings_.max_joint_speed_rad_s * (in.joint_stamp_s - last_joint_stamp_s_);
+        if ((in.q - last_q_).cwiseAbs().maxCoeff() > bound) {
+          enter_fault(FaultReason::joint_state_jump);
+          return;
+        }
+      }
+      last_q_ = in.q;
+      have_last_q_ = true;
       last_joint_stamp_s_ = in.joint_stamp_s;
       joint_stamp_age_s_ = S(0);
     } else {
@@ -552,6 +578,9 @@ class CatchingController {
   ControllerState state_ = ControllerState::idle;
   FaultReason fault_ = FaultReason::none;
   ControllerStats stats_{};
+  EventLog<S> events_{};
+  JV last_q_ = JV::Zero();    // the last fresh joint sample (encoder plausibility)
+  bool have_last_q_ = false;
   PlanT plan_{};
   BeliefT prior_{};
   BeliefT replan_belief_{};

@@ -68,6 +68,7 @@ enum class FaultReason : std::uint8_t {
   plan_invalid,            // a plan with NaN or a bad time base reached execution
   invalid_settings,        // the settings failed validate_settings()
   tracking_law_failure,    // the inner law produced a non-finite torque
+  joint_state_jump,        // a joint moved further between two samples than the arm can (encoder jump)
 };
 
 [[nodiscard]] constexpr const char* to_string(FaultReason r) noexcept {
@@ -81,6 +82,7 @@ enum class FaultReason : std::uint8_t {
     case FaultReason::plan_invalid: return "plan_invalid";
     case FaultReason::invalid_settings: return "invalid_settings";
     case FaultReason::tracking_law_failure: return "tracking_law_failure";
+    case FaultReason::joint_state_jump: return "joint_state_jump";
   }
   return "unknown";
 }
@@ -121,6 +123,12 @@ struct ControllerSettings {
   // faults
   Scalar joint_stale_s = Scalar(0.005);  // s: joint stamp not advancing for this long -> safe stop
   Scalar ball_stale_s = Scalar(0.2);     // s: no camera frame for this long while planning/executing
+  // Encoder plausibility: between two samples a joint may move at most
+  //   joint_jump_rad + max_joint_speed_rad_s * (stamp difference);
+  // more is an encoder jump or a corrupted frame, not motion. 3 rad/s is above the Panda's fastest joint
+  // (2.61 rad/s); 0.01 rad is ~4 ticks of that speed, so sensor noise and a late sample never trip it.
+  Scalar joint_jump_rad = Scalar(0.01);
+  Scalar max_joint_speed_rad_s = Scalar(3.0);
 };
 
 // Empty-string-free validation (firmware): true when every setting is usable.
@@ -135,7 +143,8 @@ template <typename Scalar>
       s.warm_iterations < 1)
     return false;
   const Scalar times[] = {s.kl_threshold,   s.min_horizon_s,   s.catch_window_s, s.retreat_duration_s,
-                          s.give_up_after_s, s.joint_stale_s, s.ball_stale_s};
+                          s.give_up_after_s, s.joint_stale_s, s.ball_stale_s, s.joint_jump_rad,
+                          s.max_joint_speed_rad_s};
   for (const Scalar t : times)
     if (!is_finite(t) || t < Scalar(0)) return false;
   return s.retreat_duration_s > Scalar(0);

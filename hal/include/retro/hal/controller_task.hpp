@@ -7,6 +7,8 @@
 // Power: the first tick requests enable(mode) (position or torque, from the controller's settings); no
 // command is written until the arm reports `enabled` (at most enable_timeout_ticks ticks, then the task
 // safe-stops). A controller fault or a failed write requests quick_stop() and ends with safe_stopped.
+// An arm that faults, or leaves `enabled` after it was enabled, is handed to the controller as
+// arm_fault (so its safe stop and event log carry the reason), then quick-stopped: safe_stopped.
 // Per-tick timing of the controller call (the compute time) is measured with the optional `now_ns`
 // function pointer (host: CLOCK_MONOTONIC; none on targets without a cheap clock).
 //
@@ -62,13 +64,21 @@ class ControllerTask final : public PeriodicTask {
 
     const ArmState as = arm_.state();
     if (as != ArmState::enabled) {
-      if (as == ArmState::fault || ticks_ > enable_timeout_ticks) {
+      if (as == ArmState::fault || ticks_ > enable_timeout_ticks || was_enabled_) {
+        // The controller sees the fault too, so that its safe stop and its event log name it.
+        in.q = js.q.template cast<S>();
+        in.qd = js.qd.template cast<S>();
+        in.joint_stamp_s = static_cast<S>(to_seconds(js.stamp));
+        in.joint_ok = false;
+        in.arm_fault = true;
+        controller_.tick(in, out_);
         arm_.quick_stop();
         last_outcome_ = TickOutcome::safe_stopped;
         return last_outcome_;
       }
       return TickOutcome::running;  // still enabling
     }
+    was_enabled_ = true;
     in.q = js.q.template cast<S>();
     in.qd = js.qd.template cast<S>();
     in.joint_stamp_s = static_cast<S>(to_seconds(js.stamp));
@@ -118,6 +128,7 @@ class ControllerTask final : public PeriodicTask {
   std::int64_t last_compute_ns_ = 0;
   std::int64_t ticks_ = 0;
   bool enable_requested_ = false;
+  bool was_enabled_ = false;  // leaving `enabled` later (fault, someone else's quick stop) is a fault
   TickOutcome last_outcome_ = TickOutcome::running;
 };
 

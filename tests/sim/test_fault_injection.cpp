@@ -1,0 +1,318 @@
+// The fault campaign on the plant: the catching controller runs the default throw through the lockstep
+// runner (CVODE arm and ball, simulated joint sensors and camera), and one fault is injected behind the
+// HAL contracts (retro/sim/fault_injection.hpp) while the plan is executing. Each case asserts the
+// documented reaction (docs/faults.md): which safe behaviour, within which time, with the fault in the
+// controller's event log, no non-finite command ever leaving the controller, and for a stop the arm
+// standing still (SimArm quick_stopped) within the stated time. It prints the measured figures that
+// docs/faults.md lists (`build/tests/sim/sim_fault_test`).
+//
+// The bus faults (EMCY/statusword drive fault, heartbeat loss, bus-off, missed SYNC, wrong-length PDO,
+// unknown COB-ID flood) are injected on the CAN bus in tests/can (CanopenMasterSafety.*, SocketCan.*).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+
+#include "retro/control/catching_controller.hpp"
+#include "retro/control/ddp_catch_planner.hpp"
+#include "retro/hal/controller_task.hpp"
+#include "retro/model/panda.hpp"
+#include "retro/sim/fault_injection.hpp"
+#include "retro/sim/lockstep_runner.hpp"
+
+namespace {
+
+using namespace retro;
+using control::ControllerState;
+using control::FaultReason;
+using sim::FaultKind;
+using sim::FaultWindow;
+constexpr int kT = 50;
+using Planner = control::DdpCatchPlanner<double, kT>;
+using Controller = control::CatchingController<Planner, model::ArmModel<double>, model::ArmData<double>>;
+
+// The default throw of `retro sim` (host_tools/src/common/catch_sim.cpp): released at 0.1 s from
+// (3, 0.1, 1.3) m, aimed without drag at (0.5, 0, 0.55) m in 0.9 s. Test input data.
+sim::BallThrow default_throw() {
+  sim::BallThrow t;
+  t.release_time_s = 0.1;
+  t.position_m = Eigen::Vector3d(3.0, 0.1, 1.3);
+  t.target_m = Eigen::Vector3d(0.5, 0.0, 0.55);
+  t.flight_time_s = 0.9;
+  const Eigen::Vector3d g(0, 0, -9.81);
+  t.velocity_mps = (t.target_m - t.position_m) / t.flight_time_s - 0.5 * g * t.flight_time_s;
+  return t;
+}
+
+// Records, per tick, what left the controller (finite?) and when the state changed; forwards to the task.
+class Probe final : public hal::PeriodicTask {
+ public:
+  Probe(hal::PeriodicTask& inner, const Controller& c, const hal::ControllerTask<Controller>& task)
+      : inner_(inner), c_(c), task_(task) {}
+  hal::TickOutcome tick(hal::Nanoseconds now) noexcept override {
+    const hal::TickOutcome o = inner_.tick(now);
+    if (task_.ticks() > 0 && !task_.last_output().value.allFinite()) non_finite_commands_++;
+    if (c_.state() == ControllerState::safe_stop && safe_stop_s_ < 0) safe_stop_s_ = hal::to_seconds(now);
+    last_s_ = hal::to_seconds(now);
+    return o;
+  }
+  void on_abort() noexcept override { inner_.on_abort(); }
+  int non_finite_commands_ = 0;
+  double safe_stop_s_ = -1;
+  double last_s_ = 0;
+
+ private:
+  hal::PeriodicTask& inner_;
+  const Controller& c_;
+  const hal::ControllerTask<Controller>& task_;
+};
+
+struct Outcome {
+  bool caught = false;
+  ControllerState final_state = ControllerState::idle;
+  FaultReason fault = FaultReason::none;
+  bool fault_logged = false;
+  double fault_logged_s = -1;
+  double safe_stop_s = -1;        // tick time the controller entered safe_stop (-1: never)
+  double standstill_s = -1;       // time the simulated arm reported quick_stopped (-1: never within 1 s)
+  double max_speed_after = 0;     // rad/s, largest joint speed between the fault and the standstill
+  std::uint64_t injections = 0;
+  std::uint64_t quick_stops = 0;
+  int non_finite_commands = 0;
+  double plan_start_s = -1;       // when executing began (the fault windows are placed after it)
+};
+
+struct Campaign {
+  model::ArmModel<double> arm = model::make_panda<double>();
+  model::ArmData<double> data{};
+  std::unique_ptr<Planner> planner = std::make_unique<Planner>(arm);
+  std::unique_ptr<Controller> ctrl = std::make_unique<Controller>(*planner, arm, data);
+  std::unique_ptr<sim::LockstepRunner> runner = std::make_unique<sim::LockstepRunner>(sim::SimConfig{});
+
+  Outcome run(const FaultWindow& w, const control::PlannerSettings<double>& ps = {}) {
+    Outcome r;
+    planner->configure(ps);
+    control::ControllerSettings<double> cs;
+    belief::BallTrackerModel<double> tm;
+    const auto& ball = runner->config().plant.ball;
+    tm.ball.mass_kg = ball.mass_kg;
+    tm.ball.radius_m = ball.radius_m;
+    tm.ball.drag_coefficient = ball.drag_coefficient;
+    tm.ball.air_density_kg_m3 = ball.air_density_kgpm3;
+    tm.ball.gravity_m_s2 = ball.gravity_mps2;
+    EXPECT_TRUE(ctrl->configure(cs, control::InterceptSettings<double>{}, tm));
+    EXPECT_EQ(runner->reset(cs.q_home, default_throw(), 1), "");  // seed 1: `retro sim`'s default run
+    sim::FaultyArm arm_f(runner->arm(), w);
+    sim::FaultyBallSensor cam_f(runner->ball_sensor(), runner->clock(), w);
+    hal::ControllerTask<Controller> task(*ctrl, arm_f, cam_f, runner->clock());
+    sim::OverrunTask overrun(task, w);
+    Probe probe(overrun, *ctrl, task);
+    sim::RunOptions opt;
+    opt.duration_s = 2.5;
+    opt.stop_on_catch = false;
+    const sim::RunResult rr = runner->run(probe, opt);
+    r.caught = rr.caught;
+    r.final_state = ctrl->state();
+    r.fault = ctrl->fault();
+    r.fault_logged = ctrl->events().has_fault();
+    if (r.fault_logged) r.fault_logged_s = ctrl->events().first_fault().t_s;
+    for (int i = 0; i < ctrl->events().size(); ++i) {
+      const auto& e = ctrl->events().at(i);
+      if (e.to == ControllerState::executing && r.plan_start_s < 0) r.plan_start_s = e.t_s;
+    }
+    r.safe_stop_s = probe.safe_stop_s_;
+    r.non_finite_commands = probe.non_finite_commands_;
+    r.injections = arm_f.injections() + cam_f.injections() + overrun.injections();
+    r.quick_stops = arm_f.quick_stops();
+    if (rr.status == sim::RunStatus::task_safe_stopped) {
+      // The run stopped at the fault; let the plant go on under the quick stop and time the standstill.
+      hal::Nanoseconds t = runner->clock().now();
+      for (int k = 0; k < 1000; ++k) {
+        t += runner->config().control_period;
+        if (runner->advance_world_to(t) != hal::Status::ok) break;
+        runner->sim_arm().sample(t);
+        r.max_speed_after = std::max(r.max_speed_after, runner->plant().state().qd.cwiseAbs().maxCoeff());
+        if (runner->sim_arm().state() == hal::ArmState::quick_stopped) {
+          r.standstill_s = hal::to_seconds(t);
+          break;
+        }
+      }
+    }
+    return r;
+  }
+};
+
+// Where the faults go: the plan of the default throw starts executing at about 0.26 s and the catch is
+// near 1.0 s; 0.5 s is mid-execution, before the catch window, where the ball still matters.
+constexpr hal::Nanoseconds kFaultAt = 500'000'000;
+
+FaultWindow window(FaultKind k, double duration_s, int joint = 2, double magnitude = 0.0,
+                   hal::Nanoseconds start = kFaultAt) {
+  FaultWindow w;
+  w.kind = k;
+  w.start = start;
+  w.duration = hal::from_seconds(duration_s);
+  w.joint = joint;
+  w.magnitude = magnitude;
+  return w;
+}
+
+void report(const char* name, const Outcome& r) {
+  std::printf("[fault] %-20s final=%-10s fault=%-22s safe_stop_at=%.3f s standstill_at=%.3f s caught=%d "
+              "injections=%llu\n",
+              name, control::to_string(r.final_state), control::to_string(r.fault), r.safe_stop_s, r.standstill_s,
+              r.caught ? 1 : 0, static_cast<unsigned long long>(r.injections));
+}
+
+// A stop: the documented fault, logged, detected within `detect_ms` of the injection, quick stop asked
+// for, the arm standing still within `stop_ms`, and never a non-finite command.
+void expect_stop(const Outcome& r, FaultReason why, hal::Nanoseconds at, double detect_ms, double stop_ms) {
+  const double t0 = hal::to_seconds(at);
+  EXPECT_GT(r.injections, 0u) << "the fault was never injected";
+  EXPECT_GT(r.plan_start_s, 0.0);
+  EXPECT_LT(r.plan_start_s, t0) << "the fault must hit an executing plan";
+  EXPECT_EQ(r.final_state, ControllerState::safe_stop);
+  EXPECT_EQ(r.fault, why);
+  EXPECT_TRUE(r.fault_logged);
+  EXPECT_DOUBLE_EQ(r.fault_logged_s, r.safe_stop_s);
+  ASSERT_GE(r.safe_stop_s, t0);
+  EXPECT_LE((r.safe_stop_s - t0) * 1e3, detect_ms);
+  EXPECT_GE(r.quick_stops, 1u);
+  ASSERT_GE(r.standstill_s, 0.0) << "the arm did not stand still within 1 s of the stop";
+  EXPECT_LE((r.standstill_s - t0) * 1e3, stop_ms);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+class FaultCampaign : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { campaign_ = new Campaign(); }
+  static void TearDownTestSuite() {
+    delete campaign_;
+    campaign_ = nullptr;
+  }
+  static Campaign* campaign_;
+};
+Campaign* FaultCampaign::campaign_ = nullptr;
+
+TEST_F(FaultCampaign, NoFaultCatches) {
+  const Outcome r = campaign_->run(FaultWindow{});
+  report("none", r);
+  EXPECT_TRUE(r.caught);
+  EXPECT_EQ(r.fault, FaultReason::none);
+  EXPECT_FALSE(r.fault_logged);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+TEST_F(FaultCampaign, JointNanStopsOnTheSameTick) {
+  const Outcome r = campaign_->run(window(FaultKind::joint_nan, 0.01));
+  report("joint_nan", r);
+  expect_stop(r, FaultReason::non_finite_joint_state, kFaultAt, 1.0, 400.0);
+}
+
+TEST_F(FaultCampaign, JointInfStopsOnTheSameTick) {
+  const Outcome r = campaign_->run(window(FaultKind::joint_inf, 0.01));
+  report("joint_inf", r);
+  expect_stop(r, FaultReason::non_finite_joint_state, kFaultAt, 1.0, 400.0);
+}
+
+TEST_F(FaultCampaign, FrozenJointSensorStopsAfterTheStaleLimit) {
+  // joint_stale_s = 5 ms: the stamp stops advancing, the sixth unchanged stamp trips.
+  const Outcome r = campaign_->run(window(FaultKind::joint_frozen, 0.1));
+  report("joint_frozen", r);
+  expect_stop(r, FaultReason::stale_joint_state, kFaultAt, 7.0, 400.0);
+}
+
+TEST_F(FaultCampaign, EncoderJumpStopsOnTheSameTick) {
+  const Outcome r = campaign_->run(window(FaultKind::encoder_jump, 0.0, 3, 0.05));
+  report("encoder_jump", r);
+  expect_stop(r, FaultReason::joint_state_jump, kFaultAt, 1.0, 400.0);
+}
+
+TEST_F(FaultCampaign, DriveFaultStopsOnTheSameTick) {
+  const Outcome r = campaign_->run(window(FaultKind::drive_fault, 0.01, 5));
+  report("drive_fault", r);
+  // ControllerTask sees ArmState::fault, lets the controller log arm_fault, then quick-stops.
+  expect_stop(r, FaultReason::arm_fault, kFaultAt, 1.0, 400.0);
+}
+
+TEST_F(FaultCampaign, CameraDropoutOf100msIsRiddenThroughAndStillCatches) {
+  // ball_stale_s = 200 ms: a 100 ms dropout keeps executing on the prediction; the catch still happens.
+  const Outcome r = campaign_->run(window(FaultKind::camera_dropout, 0.1));
+  report("camera_dropout", r);
+  EXPECT_GT(r.injections, 0u);
+  EXPECT_EQ(r.fault, FaultReason::none);
+  EXPECT_TRUE(r.caught);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+// The ball stops mattering ball_stale_s before the catch window (t_i - 0.15 s - 0.2 s, about 0.66 s on this
+// throw: the hand may occlude the ball near the catch and the plan is committed by then). So a long
+// dropout must start early to be a fault: 400 ms from 0.3 s stops 200 ms after the last frame.
+constexpr hal::Nanoseconds kEarly = 300'000'000;
+
+TEST_F(FaultCampaign, CameraDropoutLongerThanTheStaleLimitStops) {
+  const Outcome r = campaign_->run(window(FaultKind::camera_dropout, 0.4, 0, 0.0, kEarly));
+  report("camera_dropout_400", r);
+  expect_stop(r, FaultReason::stale_ball_sensor, kEarly, 205.0, 600.0);
+}
+
+TEST_F(FaultCampaign, LateLongDropoutIsRiddenThroughByDesign) {
+  // The same 400 ms dropout from 0.5 s: the last frame ages out after the ball stopped mattering.
+  const Outcome r = campaign_->run(window(FaultKind::camera_dropout, 0.4));
+  report("camera_dropout_late", r);
+  EXPECT_GT(r.injections, 0u);
+  EXPECT_EQ(r.fault, FaultReason::none);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+TEST_F(FaultCampaign, NanBallObservationsAreRejectedAndTheCatchContinues) {
+  // The tracker rejects non-finite frames (belief::TrackerStatus), so 100 ms of NaN frames is a dropout.
+  const Outcome r = campaign_->run(window(FaultKind::ball_nan, 0.1));
+  report("ball_nan", r);
+  EXPECT_GT(r.injections, 0u);
+  EXPECT_EQ(r.fault, FaultReason::none);
+  EXPECT_TRUE(r.caught);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+TEST_F(FaultCampaign, FrozenCameraStopsAfterTheStaleLimit) {
+  // The same old frame again and again is not news: the tracker rejects it (not newer), so the last
+  // fresh frame ages out after ball_stale_s.
+  const Outcome r = campaign_->run(window(FaultKind::camera_frozen, 0.4, 0, 0.0, kEarly));
+  report("camera_frozen", r);
+  expect_stop(r, FaultReason::stale_ball_sensor, kEarly, 205.0, 600.0);
+}
+
+TEST_F(FaultCampaign, ShortDeadlineOverrunIsRiddenThrough) {
+  // 5 missed ticks (the real-time loop's skip policy): the drives hold the last command, the next tick
+  // samples the plan at its own time; the catch still happens.
+  const Outcome r = campaign_->run(window(FaultKind::deadline_overrun, 0.005));
+  report("deadline_overrun", r);
+  EXPECT_EQ(r.injections, 5u);
+  EXPECT_EQ(r.fault, FaultReason::none);
+  EXPECT_TRUE(r.caught);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+TEST_F(FaultCampaign, SolverFailureStopsBeforeAnythingMoves) {
+  // A corrupted planner parameter (a NaN cost weight, as a bad configuration write would leave it) makes
+  // the first solve's rollout cost non-finite: ddp::begin reports rollout_diverged, the planner failed.
+  // The arm is still holding home when this happens; it stays there (quick stop from standstill).
+  control::PlannerSettings<double> ps;
+  ps.weights.position = std::numeric_limits<double>::quiet_NaN();
+  const Outcome r = campaign_->run(FaultWindow{}, ps);
+  report("solver_failure", r);
+  EXPECT_EQ(r.final_state, ControllerState::safe_stop);
+  EXPECT_EQ(r.fault, FaultReason::solver_failure);
+  EXPECT_TRUE(r.fault_logged);
+  EXPECT_LT(r.plan_start_s, 0.0) << "no plan may start executing";
+  EXPECT_FALSE(r.caught);
+  EXPECT_GE(r.quick_stops, 1u);
+  ASSERT_GE(r.standstill_s, 0.0);
+  EXPECT_LE(r.standstill_s - r.safe_stop_s, 0.2);
+  EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+}  // namespace
