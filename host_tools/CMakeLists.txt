@@ -18,7 +18,7 @@ add_executable(retro ${RETRO_TOOL_SOURCES})
 target_include_directories(retro PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(retro PRIVATE retro::firmware_core retro::hal CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 # Optional areas link in when they exist (each area's helper adds its target here).
-foreach(opt sim_hal hal_linux)
+foreach(opt sim_hal hal_linux sim_drives)  # sim_drives: `retro sim --over-can`
   if(TARGET ${opt})
     target_link_libraries(retro PRIVATE ${opt})
   endif()

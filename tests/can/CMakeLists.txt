@@ -37,3 +37,16 @@ if(TARGET retro)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_candump.cmake)
   set_tests_properties(candump_decodes_canopen_log candump_reports_bad_lines PROPERTIES LABELS "can;tools")
 endif()
+# The full simulated catch over CAN (issue #9): the catching controller of `retro sim` through the master,
+# the in-memory bus and seven simulated drives on the plant, against the direct run (CSP and CST). It
+# compiles the tool's catch code (host_tools/src/common) itself; label long: CVODE runs, Release only.
+find_package(yaml-cpp QUIET)
+if(TARGET sim_hal AND TARGET yaml-cpp AND EXISTS "${PROJECT_SOURCE_DIR}/host_tools/src/common/catch_sim.cpp")
+  retro_add_test(test_catch_over_can
+                 SOURCES test_catch_over_can.cpp "${PROJECT_SOURCE_DIR}/host_tools/src/common/catch_sim.cpp"
+                         "${PROJECT_SOURCE_DIR}/host_tools/src/common/trace_csv.cpp"
+                 LIBS retro::sim_drives yaml-cpp LABELS can long)
+  if(TARGET test_catch_over_can)
+    target_include_directories(test_catch_over_can PRIVATE "${PROJECT_SOURCE_DIR}/host_tools/include")
+  endif()
+endif()

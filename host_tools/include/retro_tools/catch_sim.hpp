@@ -62,6 +62,33 @@ struct TraceRow {
   double max_kl = 0;
 };
 
+// How the controller reaches the plant in run_catch.
+enum class ArmBackend : std::uint8_t {
+  direct = 0,  // the lockstep runner's SimArm (joint sensor model: sim.joints)
+  can,         // hardware in the loop: CANopen master -> in-memory CAN bus -> seven simulated CiA 402 drives
+               // -> the same plant (retro::sim::CanLockstepArm; CSP or CST from controller.command_interface)
+};
+
+// What the CAN path did (ArmBackend::can only).
+struct CanSummary {
+  std::string mode;                 // "csp" (position) or "cst" (torque)
+  bool operation_enabled = false;   // every drive reported operation enabled
+  double enabled_at_s = -1;         // when the master first reported the arm enabled (-1: never)
+  std::uint64_t cycles = 0;         // master cycles (= ticks)
+  std::uint64_t frames = 0;         // frames on the bus, start-up included
+  std::uint64_t payload_bytes = 0;
+  std::uint64_t dropped = 0;        // frames a full in-memory queue dropped
+  double frames_per_cycle = 0;      // while enabled
+  double bus_load = 0;              // while enabled: wire time / time at 1 Mbit/s classic CAN (1.0 = 100 %)
+  double bus_load_worst = 0;        // the same with worst-case bit stuffing
+  std::uint64_t trips = 0;
+  std::string trip_reason = "none";
+  std::uint64_t limited_commands = 0;   // commands the master's limiter or unit conversion changed
+  std::uint64_t rejected_commands = 0;  // write() calls the master refused
+  std::uint64_t missed_syncs = 0;
+  std::uint64_t malformed_frames = 0;
+};
+
 struct ThrowSummary {
   std::string scenario;
   std::string method;
@@ -80,14 +107,19 @@ struct ThrowSummary {
   std::string status;            // how the run ended (runner status, or the controller fault)
   std::string controller_state;  // the controller's final state
   double relative_speed_mps = 0; // ball speed relative to the TCP at the closest approach
+  std::optional<CanSummary> can; // ArmBackend::can: the bus side of the run
 };
 
 // One closed-loop throw. Cost: J = integral of r/2 |qdd_cmd|^2 dt over the run up to the intercept
 // time (the control effort, control_cost) + the catch problem's terminal cost on the measured joint
 // state at the controller's intercept time against the TRUE ball position and hand velocity then.
 // `trace` (optional) receives one row per tick. Never throws for bad input: status says what failed.
+// `backend`: the same controller, runner, plant, camera and random stream either way; over CAN the
+// master's start-up and the drives' power sequence come first (the plant is braked until every drive is
+// operation enabled), and the status also names a trip (", trip <reason>").
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace);
+                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
+                       ArmBackend backend = ArmBackend::direct);
 
 // CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);

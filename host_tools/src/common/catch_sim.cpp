@@ -17,6 +17,9 @@
 #include "retro/hal/controller_task.hpp"
 #include "retro/model/kinematics.hpp"
 #include "retro/model/panda.hpp"
+#if defined(RETRO_SIM_DRIVES_HAVE_PLANT)
+#include "retro/sim/drives/can_lockstep_arm.hpp"
+#endif
 
 namespace retro::tools {
 
@@ -492,7 +495,8 @@ class InstrumentedTask final : public hal::PeriodicTask {
 }  // namespace
 
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace) {
+                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
+                       ArmBackend backend) {
   ThrowSummary s;
   s.scenario = scenario_name;
   s.method = control::to_string(method);
@@ -522,8 +526,28 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
     s.status = "invalid_argument: " + err;
     return s;
   }
-  hal::ControllerTask<Controller> task(*world.controller, runner->arm(), runner->ball_sensor(), runner->clock(),
-                                       &steady_ns);
+  // The arm: the runner's SimArm, or (over CAN) the CANopen master in front of drives on the same plant.
+#if defined(RETRO_SIM_DRIVES_HAVE_PLANT)
+  std::unique_ptr<sim::CanLockstepArm> can;
+  const bool torque = cs.command_interface == control::CommandInterface::torque;
+  if (backend == ArmBackend::can) {
+    can = std::make_unique<sim::CanLockstepArm>(
+        *runner, sim::panda_can_config(runner->plant(), torque ? hal::ControlMode::torque : hal::ControlMode::position,
+                                       sc.control_period));
+    if (can->start() != hal::Status::ok) {
+      s.status = "invalid_argument: the CAN master rejected its configuration";
+      return s;
+    }
+  }
+  hal::Arm& arm = can ? can->arm() : runner->arm();
+#else
+  if (backend == ArmBackend::can) {
+    s.status = "invalid_argument: built without the simulated CiA 402 drives (sim_drives)";
+    return s;
+  }
+  hal::Arm& arm = runner->arm();
+#endif
+  hal::ControllerTask<Controller> task(*world.controller, arm, runner->ball_sensor(), runner->clock(), &steady_ns);
   InstrumentedTask inst(task, *world.controller, *runner, world, cfg, trace);
   if (trace != nullptr) trace->reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
   inst.tick_us_.reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
@@ -531,7 +555,33 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
   opt.duration_s = cfg.duration_s;
   opt.stop_on_catch = false;  // keep running: the controller retreats and finishes
   opt.stop_on_ball_floor = true;
+#if defined(RETRO_SIM_DRIVES_HAVE_PLANT)
+  const sim::RunResult rr = runner->run(can ? can->task(inst) : static_cast<hal::PeriodicTask&>(inst), opt);
+  if (can) {
+    const sim::CanLockstepStats& st = can->stats();
+    const hal::CanopenMaster& m = can->master();
+    CanSummary c;
+    c.mode = torque ? "cst" : "csp";
+    c.operation_enabled = st.all_operation_enabled;
+    c.enabled_at_s = st.enabled_at >= 0 ? hal::to_seconds(st.enabled_at) : -1.0;
+    c.cycles = st.cycles;
+    c.frames = st.frames;
+    c.payload_bytes = st.payload_bytes;
+    c.dropped = st.dropped;
+    c.frames_per_cycle = st.enabled_cycles > 0 ? static_cast<double>(st.enabled_frames) / st.enabled_cycles : 0.0;
+    c.bus_load = st.bus_load(sc.control_period, false);
+    c.bus_load_worst = st.bus_load(sc.control_period, true);
+    c.trips = m.counters().trips;
+    c.trip_reason = hal::to_string(m.trip_reason());
+    c.limited_commands = m.counters().limited_commands;
+    c.rejected_commands = m.counters().rejected_commands;
+    c.missed_syncs = m.counters().missed_syncs;
+    c.malformed_frames = m.counters().malformed_frames;
+    s.can = c;
+  }
+#else
   const sim::RunResult rr = runner->run(inst, opt);
+#endif
 
   s.caught = rr.caught;
   s.miss_distance_m = std::isfinite(inst.miss_) ? inst.miss_ : -1.0;
@@ -556,6 +606,7 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
     s.status = sim::to_string(rr.status);
   }
   if (!rr.ok()) s.status += ": " + rr.message;
+  if (s.can && s.can->trip_reason != "none") s.status += ", trip " + s.can->trip_reason;
   return s;
 }
 

@@ -23,6 +23,12 @@ void PlantJoints::step(const std::array<JointDemand, hal::kArmJoints>& demand, d
       default: m = DriveMode::braked; break;
     }
   }
+  if (m == DriveMode::braked || m == DriveMode::quick_stop) {
+    release_wait_ = 0;
+  } else if (mode_ == DriveMode::braked && release_wait_ < brake_release_syncs) {
+    ++release_wait_;  // the brakes are still opening: the drives do not act on this interval's target
+    m = DriveMode::braked;
+  }
   if (status_ == PlantStatus::ok) {
     if (m != mode_ || m != plant_.drive_mode()) {
       const PlantStatus s = plant_.set_drive_mode(m);
@@ -36,7 +42,8 @@ void PlantJoints::step(const std::array<JointDemand, hal::kArmJoints>& demand, d
       if (s != PlantStatus::ok) status_ = s;
     }
     if (status_ == PlantStatus::ok) {
-      const PlantStatus s = plant_.advance_to(plant_.time_s() + dt_s);
+      const PlantStatus s =
+          advance_ != nullptr ? advance_(advance_context_, dt_s) : plant_.advance_to(plant_.time_s() + dt_s);
       if (s != PlantStatus::ok) status_ = s;
     }
   }

@@ -1,11 +1,13 @@
 #pragma once
 // An in-memory CAN bus for host tests: every frame an endpoint sends is delivered to every other
 // endpoint (like a real bus, and like SocketCAN without CAN_RAW_RECV_OWN_MSGS). Fixed ring buffers;
-// a full ring drops the frame and counts it. Single-threaded use only.
+// a full ring drops the frame and counts it. Single-threaded use only. Counts what went over the "wire"
+// (frames, payload bytes, and the bits of hal/linux/bus_load.hpp for base-id frames) for bus-load figures.
 #include <array>
 #include <cstddef>
 #include <cstdint>
 
+#include "retro/hal/linux/bus_load.hpp"
 #include "retro/hal/linux/can_transport.hpp"
 
 namespace retro::sim {
@@ -69,11 +71,26 @@ class MemoryCanBus {
   }
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
   [[nodiscard]] std::uint64_t payload_bytes() const noexcept { return bytes_; }
+  // Seconds on the wire of every frame sent so far at the given bit rates (FD data phase at data_rate
+  // when BRS is set); worst_case: with the worst-case bit stuffing.
+  [[nodiscard]] double wire_seconds(double nominal_rate, double data_rate, bool worst_case) const noexcept {
+    const int w = worst_case ? 1 : 0;
+    return static_cast<double>(nominal_bits_[w]) / nominal_rate + static_cast<double>(data_bits_[w]) / data_rate;
+  }
 
  private:
   void deliver(std::size_t from, const hal::CanFrame& f) noexcept {
     ++frames_;
     bytes_ += f.len;
+    for (int w = 0; w < 2; ++w) {
+      if ((f.flags & hal::can_flag::fd) != 0) {
+        const hal::FdFrameBits b = hal::fd_frame_bits(f.len, w == 1);
+        nominal_bits_[w] += b.nominal_bits;
+        ((f.flags & hal::can_flag::brs) != 0 ? data_bits_[w] : nominal_bits_[w]) += b.data_bits;
+      } else {
+        nominal_bits_[w] += hal::classic_frame_bits(f.len, w == 1);
+      }
+    }
     for (std::size_t i = 0; i < kEndpoints; ++i)
       if (i != from) endpoints_[i].push(f);
   }
@@ -81,6 +98,8 @@ class MemoryCanBus {
   bool down_ = false;
   std::uint64_t frames_ = 0;
   std::uint64_t bytes_ = 0;
+  std::uint64_t nominal_bits_[2] = {0, 0};  // [no stuffing, worst-case stuffing]
+  std::uint64_t data_bits_[2] = {0, 0};
 };
 
 }  // namespace retro::sim

@@ -1,0 +1,130 @@
+// Hardware in the loop under the lockstep runner. See can_lockstep_arm.hpp.
+#include "retro/sim/drives/can_lockstep_arm.hpp"
+
+#include <optional>
+
+#include "retro/model/panda.hpp"
+
+namespace retro::sim {
+
+CanLockstepConfig panda_can_config(const Plant& plant, hal::ControlMode mode, hal::Nanoseconds period) {
+  namespace pd = model::panda;
+  CanLockstepConfig c{};
+  c.master.period = period;
+  c.master.initial_mode = mode;
+  const JointVector qmin = plant.joint_min(), qmax = plant.joint_max(), tau = plant.torque_max();
+  for (int i = 0; i < hal::kArmJoints; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    hal::AxisConfig& a = c.master.axes[k];
+    a.node = static_cast<std::uint8_t>(i + 1);
+    a.units.increments_per_motor_rev = 524288.0;
+    a.units.gear_ratio = i < 4 ? 100.0 : 50.0;
+    a.units.rated_torque_Nm = i < 4 ? 0.87 : 0.24;
+    a.position = {qmin[i], qmax[i], 1.1 * pd::kQdMax[i], 0.0, 0.0};
+    a.velocity = {-pd::kQdMax[i], pd::kQdMax[i], pd::kQddMax[i], pd::kJerkMax[i], 0.0};
+    a.torque = {-tau[i], tau[i], 0.0, 0.0, 0.0};
+    c.drives[k].node = a.node;
+    c.drives[k].units = a.units;
+  }
+  return c;
+}
+
+namespace {
+
+class CycleTask final : public hal::PeriodicTask {
+ public:
+  CycleTask(CanLockstepArm::Parts& p, hal::PeriodicTask& inner) noexcept;
+  hal::TickOutcome tick(hal::Nanoseconds now) noexcept override;
+  void on_abort() noexcept override { cycle_.on_abort(); }
+
+ private:
+  CanLockstepArm::Parts& p_;
+  hal::CanopenCycleTask cycle_;
+};
+
+}  // namespace
+
+struct CanLockstepArm::Parts {
+  Parts(LockstepRunner& r, const CanLockstepConfig& c)
+      : runner(r),
+        config(c),
+        joints(r.plant()),
+        master(bus.endpoint(0), c.master),
+        drives(bus.endpoint(1), c.drives, &joints) {}
+  LockstepRunner& runner;
+  CanLockstepConfig config;
+  MemoryCanBus bus{};
+  PlantJoints joints;
+  hal::CanopenMaster master;
+  SimDriveSet drives;
+  CanLockstepStats stats{};
+  std::optional<CycleTask> task;
+
+  // PlantJoints' clock: one SYNC interval = one control period of the runner's world.
+  static PlantStatus advance(void* context, double /*dt_s: the drives' estimate; the period is exact*/) noexcept {
+    auto* p = static_cast<Parts*>(context);
+    const hal::Nanoseconds next = p->runner.lockstep_clock().now() + p->config.master.period;
+    return p->runner.advance_world_to(next) == hal::Status::ok ? PlantStatus::ok : PlantStatus::failed;
+  }
+};
+
+CycleTask::CycleTask(CanLockstepArm::Parts& p, hal::PeriodicTask& inner) noexcept : p_(p), cycle_(p.master, inner) {}
+
+hal::TickOutcome CycleTask::tick(hal::Nanoseconds now) noexcept {
+  CanLockstepStats& s = p_.stats;
+  const CanLockstepConfig& c = p_.config;
+  const std::uint64_t frames0 = p_.bus.frames();
+  const double wire0 = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false);
+  const double worst0 = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true);
+  const hal::TickOutcome o = cycle_.tick(now);  // cycle_input, the controller, cycle_output (RPDOs, SYNC)
+  const bool enabled = p_.master.state() == hal::ArmState::enabled;
+  p_.drives.poll(now);  // the SYNC: demand -> plant, world to t + period, TPDOs
+  ++s.cycles;
+  bool all = true;
+  for (int i = 0; i < hal::kArmJoints; ++i)
+    all = all && p_.master.axis(i).power == hal::cia402::PowerState::operation_enabled;
+  s.all_operation_enabled = s.all_operation_enabled || all;
+  if (enabled) {
+    if (s.enabled_at < 0) s.enabled_at = now;
+    ++s.enabled_cycles;
+    s.enabled_frames += p_.bus.frames() - frames0;
+    s.enabled_wire_s += p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false) - wire0;
+    s.enabled_wire_worst_s += p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true) - worst0;
+  }
+  s.frames = p_.bus.frames();
+  s.payload_bytes = p_.bus.payload_bytes();
+  s.dropped = p_.bus.endpoint(0).dropped() + p_.bus.endpoint(1).dropped();
+  s.wire_s = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false);
+  s.wire_worst_s = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true);
+  return o;
+}
+
+CanLockstepArm::CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config)
+    : p_(std::make_unique<Parts>(runner, config)) {
+  p_->joints.set_advance(&Parts::advance, p_.get());
+  p_->joints.brake_release_syncs = config.brake_release_syncs;
+}
+
+CanLockstepArm::~CanLockstepArm() = default;
+
+hal::Status CanLockstepArm::start() {
+  const hal::Nanoseconds now = p_->runner.lockstep_clock().now();
+  const hal::Status s = p_->master.start(now);
+  if (s != hal::Status::ok) return s;
+  p_->drives.boot(now);
+  return hal::Status::ok;
+}
+
+hal::Arm& CanLockstepArm::arm() noexcept { return p_->master; }
+hal::CanopenMaster& CanLockstepArm::master() noexcept { return p_->master; }
+SimDriveSet& CanLockstepArm::drives() noexcept { return p_->drives; }
+PlantJoints& CanLockstepArm::joints() noexcept { return p_->joints; }
+MemoryCanBus& CanLockstepArm::bus() noexcept { return p_->bus; }
+const CanLockstepStats& CanLockstepArm::stats() const noexcept { return p_->stats; }
+
+hal::PeriodicTask& CanLockstepArm::task(hal::PeriodicTask& inner) {
+  p_->task.emplace(*p_, inner);
+  return *p_->task;
+}
+
+}  // namespace retro::sim

@@ -1,0 +1,208 @@
+// Issue #9, the deployment HAL end to end: the full simulated catch over CAN. The catching controller of
+// `retro sim` drives the CANopen master (hal::CanopenMaster, run as CanopenCycleTask) over the in-memory
+// bus to seven simulated CiA 402 drives whose joints are the CVODE plant (retro::sim::CanLockstepArm), in
+// cyclic synchronous position (CSP) and torque (CST) mode, and each run is compared with the direct run of
+// the same controller on the same plant (the lockstep runner's SimArm): default throw, same seed.
+//
+// What differs between the two runs (nothing here is about wall-clock time):
+//  * the start: the master's start-up (NMT reset, boot-up of all seven drives, SDO configuration, NMT
+//    start) and the CiA 402 power sequence take 35 cycles in which the plant is braked. The direct run is
+//    given the same start (SimArm enable delay = the cycles the CAN run needed) so that both controllers
+//    tick on the same grid; the arm stands still until the throw (0.1 s) either way. The drives' brakes
+//    open one SYNC after operation enabled (CanLockstepConfig::brake_release_syncs = 1), so the first
+//    target the plant acts on is the controller's. Without that, the master's hold target (the measured
+//    position / 0 N m; it cannot send the controller's command before it has seen the statusword) acts
+//    for one period: measured 1.8e-5 rad during the catch in CSP (8.5e-3 rad in the retreat) and
+//    3.4e-3 rad in CST. That is a start-up effect of the PDO pipeline, not of the cyclic exchange, which
+//    has no extra delay (command written at t_k acts over (t_k, t_k+1], measurement = state at t_k);
+//  * the joint sensor: the drives report position in increments (1.20e-7 rad at joints 1-4, 2.40e-7 rad
+//    at 5-7), velocity in increments/s, torque in per mille, without noise; the direct run here uses the
+//    same kind of sensor (1.20e-7 rad encoder quantum, no velocity or torque noise). The random stream
+//    still draws the same normals, so the camera frames are identical;
+//  * the command: rounded to the increment (CSP) or to the per-mille torque quantum, 0.087 N m at joints
+//    1-4 and 0.012 N m at 5-7 (CST).
+// Tolerances (derived in check_* below, measured figures in docs/hal.md):
+//  * CSP: 100 position increments of the coarser axes (2.4e-5 rad) over the whole run. The runs see
+//    positions that differ by at most one increment per tick; the plan's feedback and its re-plans from
+//    measured states carry that on (measured: 3.9e-6 rad, 16 increments). One cycle of timing error would
+//    show as |qd| x 1 ms, ~1e-3 rad, forty times the tolerance.
+//  * CST: the rounding is a torque disturbance of at most half a quantum, delta_j, on each joint. Under the
+//    controller's computed-torque law the joint error obeys e'' + kd e' + kp e = (M^-1 d)_i, critically
+//    damped (kd = 2 sqrt(kp)), whose impulse response is non-negative, so |e_i| <= sup_t sum_j
+//    |M^-1(q)|_ij delta_j / kp_i along the path (a factor 2 for the model effects the linear argument
+//    leaves out). Asserted over the catch (up to the retreat); in the retreat joint 6's command runs at the
+//    controller's velocity limit after ~2.0 s in both runs (a saturated loop, outside the linear bound):
+//    printed, not asserted (measured up to 8e-3 rad there; CSP stays within its tolerance there too).
+//  * miss distance: |d miss| <= 3 max |d tcp| (the TCP positions and one tick of their motion, which the
+//    sub-tick closest approach uses).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "retro/model/dynamics.hpp"
+#include "retro/model/panda.hpp"
+#include "retro/sim/drives/can_lockstep_arm.hpp"
+#include "retro_tools/catch_sim.hpp"
+
+using namespace retro;
+
+namespace {
+
+constexpr double kPeriod = 1e-3;
+
+struct Run {
+  tools::ThrowSummary summary;
+  std::vector<tools::TraceRow> trace;
+};
+
+tools::CatchConfig matched_config(control::CommandInterface iface, int enable_delay_ticks) {
+  tools::CatchConfig cfg = tools::default_catch_config();
+  cfg.controller.command_interface = iface;
+  cfg.sim.joints.encoder_counts_per_rev = 524288.0 * 100.0;  // the drives' position quantum at joints 1-4
+  cfg.sim.joints.velocity_noise_std_radps = 0.0;
+  cfg.sim.joints.torque_noise_std_nm = 0.0;
+  cfg.sim.joints.enable_delay_ticks = enable_delay_ticks;
+  return cfg;
+}
+
+Run run(control::CommandInterface iface, tools::ArmBackend backend, int enable_delay_ticks = 1) {
+  const tools::CatchConfig cfg = matched_config(iface, enable_delay_ticks);
+  Run r;
+  r.summary = tools::run_catch(cfg, cfg.default_throw, cfg.seed, cfg.controller.method, "default", &r.trace, backend);
+  return r;
+}
+
+struct Comparison {
+  double max_dq = 0, t_max_dq = 0;  // max |q_can - q_direct| over joints and common ticks in [t_from, t_to], rad
+  double max_dq_after = 0;          // the same after t_to (the retreat)
+  double max_dtcp = 0;              // max |tcp_can - tcp_direct| in [t_from, t_to], m
+  std::size_t common = 0;
+  std::size_t state_mismatches = 0; // ticks where the controller states differ
+  bool finite = true;
+};
+
+Comparison compare(const Run& direct, const Run& can, double t_from, double t_to) {
+  Comparison c;
+  std::map<long long, const tools::TraceRow*> by_tick;
+  for (const auto& r : direct.trace) {
+    by_tick[std::llround(r.t_s / kPeriod)] = &r;
+    c.finite = c.finite && r.q.allFinite() && r.q_cmd.allFinite() && r.tcp.allFinite();
+  }
+  for (const auto& r : can.trace) {
+    c.finite = c.finite && r.q.allFinite() && r.q_cmd.allFinite() && r.tcp.allFinite();
+    const auto it = by_tick.find(std::llround(r.t_s / kPeriod));
+    if (it == by_tick.end()) continue;
+    ++c.common;
+    const tools::TraceRow& d = *it->second;
+    if (r.state != d.state) ++c.state_mismatches;
+    if (r.t_s < t_from - 1e-9) continue;
+    const double dq = (r.q - d.q).cwiseAbs().maxCoeff();
+    if (r.t_s > t_to + 1e-9) {
+      c.max_dq_after = std::max(c.max_dq_after, dq);
+      continue;
+    }
+    if (dq > c.max_dq) {
+      c.max_dq = dq;
+      c.t_max_dq = r.t_s;
+    }
+    c.max_dtcp = std::max(c.max_dtcp, (r.tcp - d.tcp).norm());
+  }
+  return c;
+}
+
+// First tick of the retreat (the end of the catch window), or the last tick.
+double retreat_start(const Run& r) {
+  for (const auto& row : r.trace)
+    if (row.state == static_cast<int>(control::ControllerState::retreating)) return row.t_s;
+  return r.trace.empty() ? 0.0 : r.trace.back().t_s;
+}
+
+// The CST bound: 2 max_t max_i sum_j |M^-1(q(t))|_ij delta_j / kp_i along the direct run's path in [t_from, t_to].
+double cst_bound(const Run& direct, const tools::CatchConfig& cfg, const sim::CanLockstepConfig& units, double t_from,
+                 double t_to) {
+  const model::ArmModel<double> arm = model::make_panda<double>();
+  model::ArmData<double> data{};
+  Eigen::Matrix<double, 7, 1> delta;
+  for (int j = 0; j < 7; ++j) delta(j) = 0.5 * units.master.axes[static_cast<std::size_t>(j)].units.joint_Nm_per_mille();
+  double bound = 0;
+  for (const auto& r : direct.trace) {
+    if (r.t_s < t_from || r.t_s > t_to) continue;
+    Eigen::Matrix<double, 7, 7> m;
+    if (model::crba(arm, data, r.q, m) != model::ModelStatus::ok) return 0.0;
+    const Eigen::Matrix<double, 7, 7> minv = m.inverse().cwiseAbs();
+    const Eigen::Matrix<double, 7, 1> a = minv * delta;
+    for (int i = 0; i < 7; ++i) bound = std::max(bound, a(i) / cfg.controller.tracking.kp(i));
+  }
+  return 2.0 * bound;
+}
+
+void check(control::CommandInterface iface) {
+  const bool torque = iface == control::CommandInterface::torque;
+  const char* name = torque ? "CST" : "CSP";
+  const Run can = run(iface, tools::ArmBackend::can);
+  ASSERT_TRUE(can.summary.can.has_value());
+  const tools::CanSummary& c = *can.summary.can;
+  ASSERT_GT(c.enabled_at_s, 0.0);
+  const int start_ticks = static_cast<int>(std::llround(c.enabled_at_s / kPeriod));
+  const Run direct = run(iface, tools::ArmBackend::direct, start_ticks);
+  const Run direct_default = run(iface, tools::ArmBackend::direct);  // SimArm enabled after one tick
+  const double t_retreat = retreat_start(direct);
+  const double t_end = torque ? t_retreat : 1e9;
+  const Comparison d = compare(direct, can, c.enabled_at_s, t_end);
+  const sim::CanLockstepConfig units = sim::panda_can_config(sim::Plant{}, hal::ControlMode::torque, 1'000'000);
+  const double q_quantum = units.master.axes[6].units.rad_per_increment();  // the coarser axes (5-7)
+  const double tol_q = torque ? cst_bound(direct, matched_config(iface, start_ticks), units, c.enabled_at_s, t_end)
+                              : 100.0 * q_quantum;
+  const double dmiss = std::fabs(can.summary.miss_distance_m - direct.summary.miss_distance_m);
+  std::printf("[ info ] %s: direct %s miss %.4f mm (default start: %.4f mm), CAN %s miss %.4f mm, |d miss| %.3g mm; "
+              "enabled at %.3f s; max |dq| %.3g rad at %.3f s (tolerance %.3g rad, %s), %.3g rad after; "
+              "max |d tcp| %.3g mm; %llu frames, %.2f per cycle enabled, bus load %.1f %% (%.1f %% worst case), "
+              "limited %llu\n",
+              name, direct.summary.caught ? "caught" : "missed", direct.summary.miss_distance_m * 1e3,
+              direct_default.summary.miss_distance_m * 1e3, can.summary.caught ? "caught" : "missed",
+              can.summary.miss_distance_m * 1e3, dmiss * 1e3, c.enabled_at_s, d.max_dq, d.t_max_dq, tol_q,
+              torque ? "until the retreat" : "whole run", d.max_dq_after, d.max_dtcp * 1e3,
+              static_cast<unsigned long long>(c.frames), c.frames_per_cycle, 100 * c.bus_load, 100 * c.bus_load_worst,
+              static_cast<unsigned long long>(c.limited_commands));
+
+  // The drives came up: boot-up to operation enabled, before the throw, in the mode of the controller.
+  EXPECT_TRUE(c.operation_enabled);
+  EXPECT_LT(c.enabled_at_s, 0.1);
+  EXPECT_EQ(c.mode, torque ? "cst" : "csp");
+  // No trip, nothing lost, late or malformed; every command passed the master unshaped and accepted.
+  EXPECT_EQ(c.trips, 0u);
+  EXPECT_EQ(c.trip_reason, "none");
+  EXPECT_EQ(c.dropped, 0u);
+  EXPECT_EQ(c.malformed_frames, 0u);
+  EXPECT_EQ(c.missed_syncs, 0u);
+  EXPECT_EQ(c.rejected_commands, 0u);
+  EXPECT_EQ(c.limited_commands, 0u);
+  EXPECT_GT(c.frames_per_cycle, 21.0);  // SYNC + 7 RPDO1 + 7 TPDO1 + 7 TPDO2 (+ heartbeats)
+  // The same outcome: caught, the same end, every controller state on the same tick.
+  EXPECT_TRUE(direct.summary.caught);
+  EXPECT_TRUE(direct_default.summary.caught);
+  EXPECT_TRUE(can.summary.caught);
+  EXPECT_EQ(can.summary.status, direct.summary.status);
+  EXPECT_EQ(can.summary.controller_state, direct.summary.controller_state);
+  EXPECT_EQ(can.summary.adjustments, direct.summary.adjustments);
+  EXPECT_EQ(can.summary.replans, direct.summary.replans);
+  EXPECT_EQ(d.state_mismatches, 0u);
+  EXPECT_EQ(d.common, can.trace.size());
+  EXPECT_GT(d.common, 2000u);
+  // No NaN anywhere.
+  EXPECT_TRUE(d.finite);
+  EXPECT_TRUE(std::isfinite(can.summary.miss_distance_m));
+  // Joint trajectories and miss distance within the quantisation bounds (see the top of the file).
+  EXPECT_GT(tol_q, 0.0);
+  EXPECT_LE(d.max_dq, tol_q);
+  EXPECT_LE(dmiss, 3.0 * d.max_dtcp + 1e-9);
+}
+
+}  // namespace
+
+TEST(CatchOverCan, PositionModeCatchMatchesTheDirectRun) { check(control::CommandInterface::position); }
+
+TEST(CatchOverCan, TorqueModeCatchMatchesTheDirectRun) { check(control::CommandInterface::torque); }
