@@ -66,7 +66,8 @@ struct FrameClass {
   std::uint8_t node = 0;        // 1..127 for node-addressed kinds, 0 otherwise
   std::uint8_t pdo_number = 0;  // 1..4 for PDOs
 };
-// Classifies by COB-ID alone (extended frames and RTR are `unknown` in the pre-defined set).
+// Classifies by COB-ID alone (extended frames and RTR are `unknown` in the pre-defined set, and so is
+// an identifier above 0x7FF on a base frame: it is no COB-ID, and its low 11 bits must not alias one).
 [[nodiscard]] constexpr FrameClass classify(const CanFrame& f) noexcept {
   FrameClass c{};
   if (f.flags & can_flag::error) {
@@ -74,6 +75,7 @@ struct FrameClass {
     return c;
   }
   if (f.flags & (can_flag::extended | can_flag::rtr)) return c;
+  if (f.id > 0x7FFu) return c;
   const std::uint32_t fc = f.id & 0x780u;
   const auto node = static_cast<std::uint8_t>(f.id & 0x7Fu);
   if (f.id == kCobNmt) {
