@@ -1,0 +1,106 @@
+// Instruction counts of fixed controller ticks under callgrind (issue #10): repeatable on a noisy machine,
+// unlike time. `retro timing --probe` runs the default throw (default config, RETRO sensitivity form) twice;
+// in the second, deterministic, pass it toggles callgrind's collection around CatchingController::tick
+// (through ControllerTask's clock hook) for every planning tick and the first 8 adjusting ticks, and dumps
+// each such tick on its own. This test reads the dumps and asserts each tick's instruction count (Ir)
+// against a recorded bound: the measurement x ~1.2. Release binary only (label long; the bound is of the
+// Release build of this compiler).
+//
+// Reproduce (docs/verification.md):
+//   mkdir -p /tmp/cg && valgrind --tool=callgrind --collect-atstart=no --callgrind-out-file=/tmp/cg/cg.out
+//       build-timing/host_tools/retro timing --probe        (one command line)
+//   grep -H -e '^desc: Trigger' -e '^totals:' /tmp/cg/cg.out*
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+// Recorded 2026-12-12 with the command above, build-timing (Release, GCC 12, -O2, RETRO_BENCH_NATIVE=OFF),
+// valgrind 3.19 (two runs gave identical counts, tick by tick): 31 planning ticks (ticks 165..195 of the
+// run; the first is the tick that begins the solve, 300,384 Ir), 8 adjusting ticks (ticks 205..405):
+//   the most expensive planning tick   5,543,104 Ir (tick 166, the first DDP slice)
+//   the most expensive adjusting tick    493,718 Ir (tick 405)
+//   all planning ticks together       155,872,569 Ir
+// Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
+// with the command above, and say why in the commit).
+constexpr std::uint64_t kPlanningMeasured = 5'543'104;
+constexpr std::uint64_t kAdjustingMeasured = 493'718;
+constexpr std::uint64_t kPlanningTotalMeasured = 155'872'569;
+constexpr std::uint64_t bound(std::uint64_t measured) { return measured + measured / 5; }
+
+struct Dump {
+  std::string state;
+  int tick = -1;
+  std::uint64_t ir = 0;
+};
+
+std::vector<Dump> read_dumps(const std::filesystem::path& dir) {
+  std::vector<Dump> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    std::ifstream f(e.path());
+    Dump d;
+    bool probe = false;
+    for (std::string line; std::getline(f, line);) {
+      const std::string key = "desc: Trigger: Client Request: retro-probe ";
+      if (line.rfind(key, 0) == 0) {
+        std::istringstream s(line.substr(key.size()));
+        std::string word;
+        s >> d.state >> word >> d.tick;
+        probe = true;
+      } else if (line.rfind("totals:", 0) == 0 || line.rfind("summary:", 0) == 0) {
+        d.ir = std::stoull(line.substr(line.find(':') + 1));
+      }
+    }
+    if (probe) out.push_back(d);
+  }
+  std::sort(out.begin(), out.end(), [](const Dump& a, const Dump& b) { return a.tick < b.tick; });
+  return out;
+}
+
+TEST(TimingCallgrind, ControllerTickInstructionCountsStayBelowTheRecordedBound) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "retro_timing_callgrind";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string cmd = std::string(RETRO_VALGRIND) +
+                          " --tool=callgrind --collect-atstart=no --callgrind-out-file=" + (dir / "cg.out").string() +
+                          " " + RETRO_BIN + " timing --probe > " + (dir / "probe.txt").string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd;
+  const std::vector<Dump> dumps = read_dumps(dir);
+  std::uint64_t planning_max = 0, adjusting_max = 0, planning_total = 0;
+  int planning = 0, adjusting = 0;
+  for (const auto& d : dumps) {
+    ASSERT_GT(d.ir, 0u) << d.state << " tick " << d.tick;
+    if (d.state == "planning") {
+      ++planning;
+      planning_total += d.ir;
+      planning_max = std::max(planning_max, d.ir);
+    } else if (d.state == "adjusting") {
+      ++adjusting;
+      adjusting_max = std::max(adjusting_max, d.ir);
+    }
+  }
+  std::printf("callgrind: %d planning ticks (max %llu Ir, total %llu), %d adjusting ticks (max %llu Ir)\n", planning,
+              static_cast<unsigned long long>(planning_max), static_cast<unsigned long long>(planning_total), adjusting,
+              static_cast<unsigned long long>(adjusting_max));
+  RecordProperty("planning_max_ir", std::to_string(planning_max));
+  RecordProperty("planning_total_ir", std::to_string(planning_total));
+  RecordProperty("adjusting_max_ir", std::to_string(adjusting_max));
+  ASSERT_GT(planning, 10);  // the first solve runs in plan_max_ticks = 60 slices (fewer if it converged)
+  ASSERT_GE(adjusting, 1);
+  EXPECT_LE(planning_max, bound(kPlanningMeasured));
+  EXPECT_LE(adjusting_max, bound(kAdjustingMeasured));
+  EXPECT_LE(planning_total, bound(kPlanningTotalMeasured));
+}
+
+}  // namespace
