@@ -5,6 +5,9 @@
 //   retro sim --scenario throws.yaml --json     every throw of a scenario file, one JSON line each
 //   retro sim --random 20 --seed 3              20 randomized reachable throws (the plant's distribution)
 //   retro sim --plot out/catch.png --trace out/catch.csv
+//   retro sim --over-can                        the same catch through the CANopen master, an in-memory CAN bus
+//                                               and seven simulated CiA 402 drives on the plant (CSP or CST from
+//                                               controller.command_interface; docs/hal.md)
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -43,6 +46,25 @@ nlohmann::json to_json(const ThrowSummary& s) {
   j["relative_speed_mps"] = s.relative_speed_mps;
   j["controller_state"] = s.controller_state;
   j["status"] = s.status;
+  if (s.can) {
+    const auto& c = *s.can;
+    j["can"] = {{"mode", c.mode},
+                {"operation_enabled", c.operation_enabled},
+                {"enabled_at_s", c.enabled_at_s},
+                {"cycles", c.cycles},
+                {"frames", c.frames},
+                {"payload_bytes", c.payload_bytes},
+                {"dropped", c.dropped},
+                {"frames_per_cycle", c.frames_per_cycle},
+                {"bus_load", c.bus_load},
+                {"bus_load_worst", c.bus_load_worst},
+                {"trips", c.trips},
+                {"trip_reason", c.trip_reason},
+                {"limited_commands", c.limited_commands},
+                {"rejected_commands", c.rejected_commands},
+                {"missed_syncs", c.missed_syncs},
+                {"malformed_frames", c.malformed_frames}};
+  }
   return j;
 }
 
@@ -54,6 +76,16 @@ void print_human(const ThrowSummary& s) {
               s.tick_us_max, s.compute_ms_total, s.status.c_str());
   if (s.regret) std::printf("; regret %.4g, control-cost difference %.4g", *s.regret, *s.control_cost_difference);
   std::printf("\n");
+  if (s.can) {
+    const auto& c = *s.can;
+    std::printf("%-24s CAN %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus load "
+                "%.1f %% of 1 Mbit/s (%.1f %% worst-case stuffing); trips %llu (%s), limited %llu, dropped %llu\n",
+                "", c.mode.c_str(), c.operation_enabled ? "operation enabled" : "NOT operation enabled",
+                c.enabled_at_s, static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.cycles),
+                c.frames_per_cycle, 100.0 * c.bus_load, 100.0 * c.bus_load_worst,
+                static_cast<unsigned long long>(c.trips), c.trip_reason.c_str(),
+                static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped));
+  }
 }
 
 // The text of the --config file (empty without one); it was loaded successfully before.
@@ -68,7 +100,7 @@ std::string read_text(const std::string& path) {
 int run_sim(int argc, char** argv) {
   CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
   std::string config_path, scenario_path, trace_path, plot_path, method_name;
-  bool json = false, regret = false;
+  bool json = false, regret = false, over_can = false;
   int random_throws = 0;
   std::uint64_t seed = 0;
   bool seed_given = false;
@@ -85,6 +117,9 @@ int run_sim(int argc, char** argv) {
   app.add_option("--plot", plot_path, "write a PNG plot of the (first) throw (gnuplot)");
   app.add_flag("--json", json, "print one JSON summary line per throw");
   app.add_flag("--regret", regret, "also run the oracle on each throw and report regret");
+  app.add_flag("--over-can", over_can,
+               "run the arm through the CANopen master, an in-memory CAN bus and seven simulated CiA 402 drives on "
+               "the plant (CSP or CST from controller.command_interface) and print the CAN statistics");
   CLI11_PARSE(app, argc, argv);
   seed_given = seed_opt->count() > 0;
   if (!scenario_path.empty() && random_throws > 0) {
@@ -148,13 +183,15 @@ int run_sim(int argc, char** argv) {
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<retro::tools::TraceRow> trace;
     const bool want_trace = i == 0 && (!trace_path.empty() || !plot_path.empty());
+    const auto backend = over_can ? retro::tools::ArmBackend::can : retro::tools::ArmBackend::direct;
     ThrowSummary s = retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name,
-                                             want_trace ? &trace : nullptr);
+                                             want_trace ? &trace : nullptr, backend);
     if (regret || method == retro::control::Method::oracle) {
       const ThrowSummary o = method == retro::control::Method::oracle
                                  ? s
                                  : retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed,
-                                                           retro::control::Method::oracle, jobs[i].name, nullptr);
+                                                           retro::control::Method::oracle, jobs[i].name, nullptr,
+                                                           backend);
       s.regret = s.cost - o.cost;
       s.control_cost_difference = s.control_cost - o.control_cost;
     }
