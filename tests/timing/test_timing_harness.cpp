@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -24,12 +25,16 @@ nlohmann::json run_json(const std::string& args) {
   return nlohmann::json::parse(r.out);
 }
 
-void expect_ordered(const nlohmann::json& s, const std::string& name) {
+void expect_ordered(const nlohmann::json& s, const std::string& name, bool cpu = false) {
   if (s["count"].get<std::uint64_t>() == 0) return;
   const auto mn = s["min_ns"].get<std::int64_t>(), med = s["median_ns"].get<std::int64_t>(),
              p99 = s["p99_ns"].get<std::int64_t>(), p999 = s["p999_ns"].get<std::int64_t>(),
              mx = s["max_ns"].get<std::int64_t>();
-  EXPECT_GT(mn, 0) << name;
+  if (cpu) {
+    EXPECT_GE(mn, 0) << name;  // thread CPU time: the clock's granularity may give 0
+  } else {
+    EXPECT_GT(mn, 0) << name;
+  }
   EXPECT_LE(mn, med) << name;
   EXPECT_LE(med, p99) << name;
   EXPECT_LE(p99, p999) << name;
@@ -55,6 +60,13 @@ TEST(TimingHarness, WorstInputsCoverEveryStateAndCountsAddUp) {
     for (const auto& c : j["histogram"][s]) h += c.get<std::uint64_t>();
     EXPECT_EQ(h, n) << s;
     expect_ordered(j["states"][s], s);
+    EXPECT_EQ(j["states_cpu"][s]["count"].get<std::uint64_t>(), n) << s;
+    // the slowest ticks were re-measured by replaying their throws (10 per state by default)
+    EXPECT_EQ(j["replayed"][s]["ticks"].get<std::uint64_t>(), std::min<std::uint64_t>(n, 10)) << s;
+    if (n > 0) {
+      EXPECT_GT(j["replayed"][s]["worst_ns"].get<std::int64_t>(), 0) << s;
+    }
+    expect_ordered(j["states_cpu"][s], s, true);
   }
   EXPECT_EQ(sum, ticks);
   EXPECT_EQ(j["all"]["count"].get<std::uint64_t>(), ticks);
@@ -89,7 +101,7 @@ TEST(TimingHarness, NominalInputsAndCsv) {
   EXPECT_EQ(j["throws"][0]["method"], "oracle");
   const auto lines = retro_tools_test::lines_of(retro_tools_test::read_file(csv));
   ASSERT_FALSE(lines.empty());
-  EXPECT_EQ(lines[0], "throw,profile,method,tick,state,tick_ns,flags,observations");
+  EXPECT_EQ(lines[0], "throw,profile,method,tick,state,tick_ns,cpu_ns,flags,observations");
   EXPECT_EQ(lines.size() - 1, j["ticks"].get<std::size_t>());
 }
 

@@ -39,7 +39,9 @@ inline constexpr std::uint8_t solve_begun = 64;  // a DDP solve was begun (first
 }  // namespace timing_flag
 
 struct TimingTick {
-  std::int64_t ns = 0;          // controller tick (ControllerTask's compute time: CatchingController::tick)
+  std::int64_t ns = 0;          // controller tick (ControllerTask's compute time: CatchingController::tick), steady clock
+  std::int64_t cpu_ns = 0;      // the same interval in thread CPU time (CLOCK_THREAD_CPUTIME_ID): without the
+                                // time the thread was preempted (0 when reset() was given its own clock)
   std::uint32_t throw_index = 0;
   std::uint32_t tick = 0;       // control period index within the throw
   std::uint8_t state = 0;       // bin (ControllerState, see the top of this file)
@@ -80,7 +82,8 @@ class TimingRig {
   TimingRig(const TimingRig&) = delete;
   TimingRig& operator=(const TimingRig&) = delete;
 
-  // New throw. `now_ns` times the controller tick (nullptr: the steady clock). Empty on success.
+  // New throw. `now_ns` times the controller tick (nullptr: the steady clock, and the thread CPU time of
+  // the same interval into TimingTick::cpu_ns). Empty on success.
   std::string reset(const TimingThrow& t, std::uint32_t throw_index, NowFn now_ns = nullptr);
   // One control period. False when the throw had already ended (nothing was run).
   bool step();
@@ -106,6 +109,7 @@ class TimingRig {
   hal::Nanoseconds t_limit_ = 0;
   std::uint32_t throw_index_ = 0;
   std::uint8_t prev_state_ = 0;
+  bool own_clock_ = true;
   std::size_t seen_events_ = 0;
 };
 
@@ -116,7 +120,8 @@ struct StateTiming {
   double mean = 0;
   std::uint32_t max_throw = 0, max_tick = 0;  // where the maximum happened
 };
-[[nodiscard]] StateTiming state_timing(std::vector<TimingTick>& ticks_of_one_state);
+// cpu: of TimingTick::cpu_ns instead of ns. Sorts the vector.
+[[nodiscard]] StateTiming state_timing(std::vector<TimingTick>& ticks_of_one_state, bool cpu = false);
 
 // Log-scale histogram: bin 0 is [0, 1 us), then 1-2-5 steps per decade up to 1 s, then overflow.
 struct LogHistogram {

@@ -15,6 +15,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -86,6 +87,8 @@ struct Coverage {
 struct Report {
   std::array<StateTiming, kStates> per_state{};
   StateTiming all{};
+  std::array<StateTiming, kStates> per_state_cpu{};  // thread CPU time of the same ticks
+  StateTiming all_cpu{};
   std::array<LogHistogram, kStates> hist{};
   LogHistogram hist_all{};
   Coverage coverage{};
@@ -101,9 +104,13 @@ Report analyse(const std::vector<TimingTick>& ticks) {
     r.hist_all.add(t.ns);
     r.coverage.add(t);
   }
-  for (int s = 0; s < kStates; ++s) r.per_state[static_cast<std::size_t>(s)] = retro::tools::state_timing(by_state[static_cast<std::size_t>(s)]);
+  for (std::size_t s = 0; s < static_cast<std::size_t>(kStates); ++s) {
+    r.per_state[s] = retro::tools::state_timing(by_state[s]);
+    r.per_state_cpu[s] = retro::tools::state_timing(by_state[s], true);
+  }
   std::vector<TimingTick> all = ticks;
   r.all = retro::tools::state_timing(all);
+  r.all_cpu = retro::tools::state_timing(all, true);
   return r;
 }
 
@@ -126,7 +133,7 @@ std::string bin_label(int b) {
   return "[" + fmt(LogHistogram::lower_ns(b)) + ", " + fmt(LogHistogram::lower_ns(b + 1)) + ")";
 }
 
-void print_table(const Report& r) {
+void print_table(const std::array<StateTiming, kStates>& per_state, const StateTiming& all) {
   std::printf("%-11s %9s %9s %9s %9s %9s %9s  %s\n", "state", "count", "median_us", "p99_us", "p99.9_us", "max_us",
               "mean_us", "max at (throw, tick)");
   auto row = [](const char* name, const StateTiming& s) {
@@ -138,8 +145,16 @@ void print_table(const Report& r) {
                 us(s.median).c_str(), us(s.p99).c_str(), us(s.p999).c_str(), us(s.max).c_str(), s.mean * 1e-3,
                 s.max_throw, s.max_tick);
   };
-  for (int s = 0; s < kStates; ++s) row(state_name(s), r.per_state[static_cast<std::size_t>(s)]);
-  row("all", r.all);
+  for (int s = 0; s < kStates; ++s) row(state_name(s), per_state[static_cast<std::size_t>(s)]);
+  row("all", all);
+}
+
+void print_tables(const Report& r) {
+  std::printf("controller tick, steady clock (wall time, includes any preemption of the thread):\n");
+  print_table(r.per_state, r.all);
+  std::printf("\nthe same ticks in thread CPU time (CLOCK_THREAD_CPUTIME_ID: without the time the thread was not "
+              "running):\n");
+  print_table(r.per_state_cpu, r.all_cpu);
 }
 
 void print_histogram(const Report& r) {
@@ -196,13 +211,17 @@ nlohmann::json report_json(const Report& r) {
   std::vector<std::int64_t> edges;
   for (int b = 0; b < LogHistogram::kBins; ++b) edges.push_back(LogHistogram::lower_ns(b));
   hist["lower_ns"] = edges;
+  nlohmann::json states_cpu = nlohmann::json::object();
   for (int s = 0; s < kStates; ++s) {
+    states_cpu[state_name(s)] = stats_json(r.per_state_cpu[static_cast<std::size_t>(s)]);
     states[state_name(s)] = stats_json(r.per_state[static_cast<std::size_t>(s)]);
     hist[state_name(s)] = r.hist[static_cast<std::size_t>(s)].count;
   }
   hist["all"] = r.hist_all.count;
   j["states"] = states;
   j["all"] = stats_json(r.all);
+  j["states_cpu"] = states_cpu;
+  j["all_cpu"] = stats_json(r.all_cpu);
   j["histogram"] = hist;
   const Coverage& c = r.coverage;
   j["coverage"] = {{"limit_ticks", c.limit},       {"escalation_ticks", c.escalation}, {"adjustments", c.adjustment},
@@ -217,11 +236,11 @@ std::string write_csv(const std::string& path, const std::vector<TimingTick>& ti
   {
     std::ofstream f(tmp);
     if (!f) return path + ": cannot write";
-    f << "throw,profile,method,tick,state,tick_ns,flags,observations\n";
+    f << "throw,profile,method,tick,state,tick_ns,cpu_ns,flags,observations\n";
     for (const auto& t : ticks) {
       const TimingThrow& th = throws[t.throw_index % throws.size()];
       f << t.throw_index << ',' << th.profile << ',' << retro::control::to_string(th.method) << ',' << t.tick << ','
-        << state_name(t.state) << ',' << t.ns << ',' << static_cast<int>(t.flags) << ','
+        << state_name(t.state) << ',' << t.ns << ',' << t.cpu_ns << ',' << static_cast<int>(t.flags) << ','
         << static_cast<int>(t.observations) << '\n';
     }
     if (!f) return path + ": write failed";
@@ -364,8 +383,8 @@ int run_rt(const RtArgs& a, const std::vector<TimingThrow>& throws, const std::s
               static_cast<unsigned long long>(all.skipped_periods), static_cast<double>(all.tick_max) * 1e-3);
   std::printf("loop exits:");
   for (const auto& [k, v] : exits) std::printf(" %s %d", k.c_str(), v);
-  std::printf("\n\ncontroller tick inside the real-time thread:\n");
-  print_table(r);
+  std::printf("\n\ncontroller tick inside the real-time thread, ");
+  print_tables(r);
   return 0;
 }
 
@@ -467,6 +486,79 @@ int run_probe(const TimingThrow& t, int adjustments) {
   return 0;
 }
 
+// ---- re-measuring the slowest ticks ---------------------------------------------------------------------------
+// The run is deterministic, the machine is not: the slowest ticks of a run are partly the controller's work
+// and partly preemption (other processes, the hypervisor). Re-running a throw repeats exactly the same
+// computation at every tick, so the minimum over a few replays of a tick is its own cost. For each state
+// the `top` slowest ticks are replayed `replays` times; the state's replayed worst case is the largest of
+// these minima.
+struct Replayed {
+  std::int64_t first_ns = 0;   // the tick's time in the main run
+  std::int64_t worst_ns = 0;   // max over the replayed ticks of (min over the replays), steady clock
+  std::int64_t worst_cpu_ns = 0;  // the same tick's min thread CPU time
+  std::uint32_t throw_index = 0, tick = 0;
+  int ticks = 0;               // ticks replayed for this state
+};
+
+std::array<Replayed, kStates> replay_slowest(const std::vector<TimingTick>& ticks, const std::vector<TimingThrow>& list,
+                                             int top, int replays) {
+  std::array<Replayed, kStates> out{};
+  struct Slot {
+    std::uint32_t tick;
+    int state;
+    std::int64_t first_ns, min_ns, min_cpu;
+  };
+  std::map<std::uint32_t, std::vector<Slot>> by_throw;
+  std::array<std::vector<TimingTick>, kStates> per;
+  for (const auto& t : ticks) per[static_cast<std::size_t>(t.state < kStates ? t.state : kStates - 1)].push_back(t);
+  for (int s = 0; s < kStates; ++s) {
+    auto& v = per[static_cast<std::size_t>(s)];
+    const std::size_t k = std::min<std::size_t>(v.size(), static_cast<std::size_t>(top));
+    std::partial_sort(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end(),
+                      [](const TimingTick& a, const TimingTick& b) { return a.ns > b.ns; });
+    for (std::size_t i = 0; i < k; ++i)
+      by_throw[v[i].throw_index].push_back({v[i].tick, s, v[i].ns, INT64_MAX, INT64_MAX});
+    out[static_cast<std::size_t>(s)].ticks = static_cast<int>(k);
+  }
+  TimingRig rig;
+  for (auto& [ti, slots] : by_throw) {
+    for (int r = 0; r < replays; ++r) {
+      if (!rig.reset(list[ti], ti).empty()) break;
+      while (rig.step()) {
+        if (!rig.controller_ran()) continue;
+        for (auto& sl : slots)
+          if (sl.tick == rig.last().tick) {
+            sl.min_ns = std::min(sl.min_ns, rig.last().ns);
+            sl.min_cpu = std::min(sl.min_cpu, rig.last().cpu_ns);
+          }
+      }
+    }
+    for (const auto& sl : slots) {
+      Replayed& o = out[static_cast<std::size_t>(sl.state)];
+      if (sl.min_ns != INT64_MAX && sl.min_ns > o.worst_ns) {
+        o.worst_ns = sl.min_ns;
+        o.worst_cpu_ns = sl.min_cpu;
+        o.first_ns = sl.first_ns;
+        o.throw_index = ti;
+        o.tick = sl.tick;
+      }
+    }
+  }
+  return out;
+}
+
+void print_replayed(const std::array<Replayed, kStates>& rp, int top, int replays) {
+  std::printf("\nworst tick re-measured: the %d slowest ticks of each state, each replayed %d times (min of the "
+              "replays; deterministic runs repeat the same work)\n", top, replays);
+  std::printf("%-11s %14s %16s %14s  %s\n", "state", "first_run_us", "replayed_max_us", "its_cpu_us", "at (throw, tick)");
+  for (int s = 0; s < kStates; ++s) {
+    const Replayed& r = rp[static_cast<std::size_t>(s)];
+    if (r.ticks == 0) continue;
+    std::printf("%-11s %14s %16s %14s  (%u, %u)\n", state_name(s), us(r.first_ns).c_str(), us(r.worst_ns).c_str(),
+                us(r.worst_cpu_ns).c_str(), r.throw_index, r.tick);
+  }
+}
+
 int run_timing(int argc, char** argv) {
   CLI::App app{"Worst-case timing of the control tick: per-state histogram, real-time loop latency", "retro timing"};
   std::string config_path, method_name, inputs = "worst", csv_path;
@@ -474,6 +566,7 @@ int run_timing(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool json = false, rt = false, equivalence = false, probe = false;
   int probe_adjustments = 8;
+  int replay_top = 10, replays = 3;
   RtArgs ra;
   app.add_option("--config", config_path, "YAML config (defaults built in, as retro sim)")->check(CLI::ExistingFile);
   app.add_option("--throws", throws, "number of throws (each about 1000 to 2500 ticks)")->check(CLI::Range(1, 1000000));
@@ -483,6 +576,9 @@ int run_timing(int argc, char** argv) {
   app.add_option("--method", method_name, "only this method (default: the methods in turn)");
   app.add_option("--csv", csv_path, "write every controller tick (throw, profile, method, tick, state, ns, flags)");
   app.add_flag("--json", json, "print one JSON document instead of the tables");
+  app.add_option("--replay-top", replay_top, "re-measure the N slowest ticks of each state (0: do not)")
+      ->check(CLI::Range(0, 10000));
+  app.add_option("--replays", replays, "replays per re-measured tick (the minimum is kept)")->check(CLI::Range(1, 100));
   app.add_flag("--rt", rt, "run the ticks in a periodic real-time thread (RealtimeLoop) and report wake-up latency");
   app.add_option("--rt-seconds", ra.seconds, "duration of the --rt run, s")->check(CLI::Range(0.01, 86400.0));
   app.add_option("--priority", ra.priority, "SCHED_FIFO priority of the --rt thread (0: leave the scheduler)")
@@ -563,9 +659,20 @@ int run_timing(int argc, char** argv) {
     }
   }
   const Report r = analyse(ticks);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto rp = replay_top > 0 ? replay_slowest(ticks, list, replay_top, replays) : std::array<Replayed, kStates>{};
+  const double replay_s = wall_s(t1, std::chrono::steady_clock::now());
   if (json) {
     nlohmann::json j = report_json(r);
     j["mode"] = "histogram";
+    nlohmann::json jr = nlohmann::json::object();
+    for (int s = 0; s < kStates; ++s) {
+      const Replayed& x = rp[static_cast<std::size_t>(s)];
+      jr[state_name(s)] = {{"ticks", x.ticks}, {"first_ns", x.first_ns}, {"worst_ns", x.worst_ns},
+                           {"worst_cpu_ns", x.worst_cpu_ns}, {"throw", x.throw_index}, {"tick", x.tick}};
+    }
+    j["replayed"] = jr;
+    j["replay_s"] = replay_s;
     j["inputs"] = inputs;
     j["seed"] = seed;
     j["wall_s"] = elapsed;
@@ -583,9 +690,13 @@ int run_timing(int argc, char** argv) {
               "(plant included; %.1f us per period)\n\n",
               list.size(), inputs.c_str(), static_cast<unsigned long long>(seed), ticks.size(),
               static_cast<unsigned long long>(steps), elapsed, steps ? elapsed * 1e6 / static_cast<double>(steps) : 0.0);
-  print_table(r);
+  print_tables(r);
   print_histogram(r);
   print_coverage(r.coverage, records);
+  if (replay_top > 0) {
+    print_replayed(rp, replay_top, replays);
+    std::printf("(re-measuring took %.1f s wall)\n", replay_s);
+  }
   return 0;
 }
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 #include "retro/hal/controller_task.hpp"
 #include "retro/model/panda.hpp"
@@ -21,6 +22,30 @@ namespace {
 std::int64_t steady_now_ns() noexcept {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+std::int64_t thread_cpu_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// ControllerTask reads its clock exactly twice per controller tick (before and after
+// CatchingController::tick): the steady clock for its compute time, and on the side the thread CPU time
+// of the same interval (the CPU interval encloses the steady one).
+thread_local bool t_in_tick = false;
+thread_local std::int64_t t_cpu_begin = 0;
+thread_local std::int64_t t_cpu_last = 0;
+std::int64_t steady_and_cpu_ns() noexcept {
+  if (!t_in_tick) {
+    t_in_tick = true;
+    t_cpu_begin = thread_cpu_ns();
+    return steady_now_ns();
+  }
+  const std::int64_t s = steady_now_ns();
+  t_cpu_last = thread_cpu_ns() - t_cpu_begin;
+  t_in_tick = false;
+  return s;
 }
 
 // Wider than the plant's default distribution: targets to the edge of the intercept region and short
@@ -134,7 +159,9 @@ std::string TimingRig::reset(const TimingThrow& t, std::uint32_t throw_index, No
   const std::string err = w.runner->reset(cfg.controller.q_home, t.ball_throw, t.seed);
   if (!err.empty()) return "invalid_argument: " + err;
   w.task.emplace(*w.controller, w.runner->arm(), w.runner->ball_sensor(), w.runner->clock(),
-                 now_ns != nullptr ? now_ns : &steady_now_ns);
+                 now_ns != nullptr ? now_ns : &steady_and_cpu_ns);
+  own_clock_ = now_ns == nullptr;
+  t_in_tick = false;
   period_ = sc.control_period;
   t_limit_ = w.runner->clock().now() + hal::from_seconds(cfg.duration_s);
   seen_events_ = w.runner->plant().events().size();
@@ -173,6 +200,7 @@ bool TimingRig::step() {
   if (ran_) {
     const auto& out = w.task->last_output();
     last_.ns = w.task->last_compute_ns();
+    last_.cpu_ns = own_clock_ ? t_cpu_last : 0;
     const auto planning = static_cast<std::uint8_t>(control::ControllerState::planning);
     const std::uint8_t entry = prev_state_;
     const auto exit_state = static_cast<std::uint8_t>(out.state);
@@ -229,10 +257,12 @@ control::ControllerState TimingRig::state() const noexcept { return impl_->contr
 const control::ControllerStats& TimingRig::stats() const noexcept { return impl_->controller->stats(); }
 
 // ---- statistics ---------------------------------------------------------------------------------------------
-StateTiming state_timing(std::vector<TimingTick>& v) {
+StateTiming state_timing(std::vector<TimingTick>& v, bool cpu) {
   StateTiming s;
   s.count = v.size();
   if (v.empty()) return s;
+  if (cpu)
+    for (auto& t : v) std::swap(t.ns, t.cpu_ns);  // order by the CPU time (swapped back below)
   std::sort(v.begin(), v.end(), [](const TimingTick& a, const TimingTick& b) { return a.ns < b.ns; });
   auto rank = [&](double p) {
     // nearest rank: the smallest value with at least p of the samples at or below it
@@ -251,6 +281,8 @@ StateTiming state_timing(std::vector<TimingTick>& v) {
   double sum = 0;
   for (const auto& t : v) sum += static_cast<double>(t.ns);
   s.mean = sum / static_cast<double>(v.size());
+  if (cpu)
+    for (auto& t : v) std::swap(t.ns, t.cpu_ns);
   return s;
 }
 
