@@ -78,6 +78,18 @@ case "${1:-}" in
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
     export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
     timed ctest ctest --test-dir build/sanitize -j "$jobs" --output-on-failure --no-tests=error -LE 'long|install|vm|embedded'
+    # ---- fuzzing (issue #10, docs/fuzzing.md) --------------------------------------------------------
+    # The libFuzzer tree is clang's (tests/fuzz is a standalone CMake project); each target then runs
+    # RETRO_FUZZ_SECONDS (default 15) from its committed corpus, $jobs at a time. A crash, leak, timeout or
+    # invariant violation fails the command; the reproducer is in build/fuzz/artifacts/.
+    log "Fuzz build (clang, -fsanitize=fuzzer,address,undefined)"
+    mkdir -p build/fuzz
+    cmake -S tests/fuzz -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ > build/fuzz.configure.log 2>&1 ||
+      { cat build/fuzz.configure.log; exit 1; }
+    timed build cmake --build build/fuzz -j "$jobs"
+    log "Fuzz short run (${RETRO_FUZZ_SECONDS:-15} s per target)"
+    timed fuzz bash tests/fuzz/run_fuzzers.sh build/fuzz "${RETRO_FUZZ_SECONDS:-15}" "$jobs"
+    # ---- end of fuzzing ---------------------------------------------------------------------------------
     log "all tests passed in $((SECONDS - start)) s"
     ;;
   *)

@@ -42,7 +42,7 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   target_compile_options(fuzz_base INTERFACE -ffp-contract=off ${RETRO_FUZZ_ARCH_FLAGS} -Wall -Wextra)
 
   # Code under test: coverage-guided and sanitized.
-  set(fuzz_cflags -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
+  set(fuzz_cflags -O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
                   -fno-sanitize-recover=all)
   add_library(fuzz_instrumented INTERFACE)
   target_link_libraries(fuzz_instrumented INTERFACE fuzz_base)
@@ -79,14 +79,20 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   target_compile_definitions(fuzz_canopen_master_seed_writer PRIVATE RETRO_FUZZ_SEED_WRITER=1)
   target_compile_options(fuzz_canopen_master_seed_writer PRIVATE -O1)
   retro_fuzz_target(fuzz_ball_packet SOURCES "${RETRO_ROOT}/hal/src/udp_ball_sensor.cpp")
-  retro_fuzz_target(fuzz_scenario SOURCES "${RETRO_ROOT}/sim_hal/src/scenario.cpp" LIBS fuzz_sim_deps yaml-cpp)
+  # The scenario parser, instrumented once for both YAML targets.
+  add_library(fuzz_scenario_parser OBJECT "${RETRO_ROOT}/sim_hal/src/scenario.cpp")
+  target_link_libraries(fuzz_scenario_parser PRIVATE fuzz_instrumented)
+  retro_fuzz_target(fuzz_scenario SOURCES $<TARGET_OBJECTS:fuzz_scenario_parser> LIBS fuzz_sim_deps yaml-cpp)
   if(RETRO_FUZZ_CATCH_CONFIG)
     # catch_sim.cpp instantiates the whole catching controller: at -O1 + ASan it took 76 s of CPU to
-    # compile here, at -O0 36 s; the parser it holds is as well covered either way.
+    # compile here, at -O0 36 s (the long pole of this tree); the parser it holds is covered either way.
     retro_fuzz_target(fuzz_catch_config
-      SOURCES "${RETRO_ROOT}/host_tools/src/common/catch_sim.cpp" "${RETRO_ROOT}/sim_hal/src/scenario.cpp"
-              "${RETRO_ROOT}/host_tools/src/common/trace_csv.cpp"
-      LIBS fuzz_sim_deps yaml-cpp)
+      SOURCES "${RETRO_ROOT}/host_tools/src/common/catch_sim.cpp" $<TARGET_OBJECTS:fuzz_scenario_parser>
+      LIBS fuzz_catch_deps fuzz_sim_deps yaml-cpp)
+    # The trace CSV writer/reader catch_sim.cpp refers to: linked, not under test.
+    add_library(fuzz_catch_deps STATIC "${RETRO_ROOT}/host_tools/src/common/trace_csv.cpp")
+    target_link_libraries(fuzz_catch_deps PRIVATE fuzz_base)
+    target_compile_options(fuzz_catch_deps PRIVATE -O0 -g0)
     set_source_files_properties("${RETRO_ROOT}/host_tools/src/common/catch_sim.cpp" TARGET_DIRECTORY fuzz_catch_config
                                 PROPERTIES COMPILE_OPTIONS "-O0")
   endif()
