@@ -641,7 +641,7 @@ ArmState CanopenMaster::state() const noexcept {
     if (a.power == ds::PowerState::fault || a.power == ds::PowerState::fault_reaction_active) return ArmState::fault;
   if (target_ == ds::Target::quick_stop) {
     for (const AxisStatus& a : axes_)
-      if (a.power != ds::PowerState::quick_stop_active || std::abs(a.velocity_inc_s) > 0) return ArmState::quick_stopping;
+      if (a.power != ds::PowerState::quick_stop_active || a.velocity_inc_s != 0) return ArmState::quick_stopping;
     return ArmState::quick_stopped;
   }
   if (target_ == ds::Target::operation_enabled) {
