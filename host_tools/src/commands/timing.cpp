@@ -341,8 +341,16 @@ int run_rt(const RtArgs& a, const std::vector<TimingThrow>& throws, const std::s
     return 2;
   }
   const Report r = analyse(ticks);
-  const double p99 = static_cast<double>(all.latency_percentile(0.99)) * 1e-3;
-  const double p999 = static_cast<double>(all.latency_percentile(0.999)) * 1e-3;
+  // LoopStats keeps 1 us bins up to 2 ms: a percentile in the overflow is reported as ">= 2000"
+  auto pct = [&](double f) {
+    const retro::hal::Nanoseconds v = all.latency_percentile(f);
+    char b[48];
+    if (all.latency_percentile(f) >= static_cast<retro::hal::Nanoseconds>(retro::hal::LoopStats::kBins) * 1000)
+      std::snprintf(b, sizeof b, ">= %zu (histogram overflow)", retro::hal::LoopStats::kBins);
+    else
+      std::snprintf(b, sizeof b, "<= %lld", static_cast<long long>(v / 1000));
+    return std::string(b);
+  };
   if (json) {
     nlohmann::json j = report_json(r);
     j["mode"] = "rt";
@@ -374,8 +382,9 @@ int run_rt(const RtArgs& a, const std::vector<TimingThrow>& throws, const std::s
               static_cast<long long>(rc.period / 1000), static_cast<unsigned long long>(all.ticks),
               static_cast<long long>(all.latency_min / 1000), all.latency_mean() * 1e-3,
               static_cast<long long>(all.latency_max / 1000));
-  std::printf("wake-up latency (us): min %.1f, avg %.1f, p99 <= %.0f, p99.9 <= %.0f, max %.1f; %llu wake-ups >= 2 ms\n",
-              static_cast<double>(all.latency_min) * 1e-3, all.latency_mean() * 1e-3, p99, p999,
+  std::printf("wake-up latency (us): min %.1f, avg %.1f, p99 %s, p99.9 %s, max %.1f; %llu wake-ups >= 2 ms\n",
+              static_cast<double>(all.latency_min) * 1e-3, all.latency_mean() * 1e-3, pct(0.99).c_str(),
+              pct(0.999).c_str(),
               static_cast<double>(all.latency_max) * 1e-3, static_cast<unsigned long long>(all.overflow));
   std::printf("overruns: %llu of %llu ticks ended after the next deadline (%llu periods skipped); longest task "
               "(controller + plant step) %.1f us\n",
@@ -383,7 +392,7 @@ int run_rt(const RtArgs& a, const std::vector<TimingThrow>& throws, const std::s
               static_cast<unsigned long long>(all.skipped_periods), static_cast<double>(all.tick_max) * 1e-3);
   std::printf("loop exits:");
   for (const auto& [k, v] : exits) std::printf(" %s %d", k.c_str(), v);
-  std::printf("\n\ncontroller tick inside the real-time thread, ");
+  std::printf("\n\nthe controller tick inside the real-time thread:\n");
   print_tables(r);
   return 0;
 }
