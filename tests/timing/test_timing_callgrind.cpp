@@ -31,6 +31,8 @@ namespace {
 //   the most expensive planning tick   5,543,104 Ir (tick 166, the first DDP slice)
 //   the most expensive adjusting tick    493,718 Ir (tick 405)
 //   all planning ticks together       155,872,569 Ir
+// Re-measured 22:50 UTC on the tree of then (with the concurrent fault-campaign changes to the controller):
+// 5,552,042 / 492,270 / 156,137,777 Ir, within 0.2 %; the bound was kept.
 // Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
 // with the command above, and say why in the commit).
 constexpr std::uint64_t kPlanningMeasured = 5'543'104;
