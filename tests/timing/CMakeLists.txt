@@ -1,8 +1,9 @@
 # Worst-case timing harness (issue #10): `retro timing` runs and reports a sane structure (small N), the
 # harness reproduces `retro sim`'s run tick by tick, and a callgrind instruction-count bound on fixed
 # controller ticks. Timing itself is never asserted (docs/verification.md has the figures).
-# Labels: timing first (retro_add_test hands only the first label on to CTest); long makes them Release
-# only (the retro tool is not built in the sanitizer tree, and valgrind runs on the Release binary only).
+# Labels: timing (listed first: with CMake 3.25's gtest_discover_tests only the first label of a list
+# arrived, until retro_add_test labels after discovery); long makes them Release only (the retro tool is
+# not built in the sanitizer tree, and valgrind runs on the Release binary only).
 find_package(nlohmann_json 3.10 QUIET)
 if(TARGET retro AND TARGET sim_hal AND TARGET nlohmann_json::nlohmann_json)
   retro_add_test(test_timing_harness SOURCES test_timing_harness.cpp
