@@ -1,9 +1,11 @@
 // Host side of the embedded test (tests/embedded/run_embedded_test.cmake drives it):
 //   retro_embedded_host print <double|float>
 //       runs the test program (image/program.hpp, the same source as the bare-metal image) and prints it
-//   retro_embedded_host compare <image_output> <double|float> <reference: double|float> <tolerance>
+//   retro_embedded_host compare <image_output> <double|float> <reference: double|float> <tolerance> [only=P,..|skip=P,..]
 //       runs the program here and compares it with the output the image printed under QEMU: keys and
-//       integers exactly, values to |image - host| <= tolerance * max(1, |host|); prints a summary
+//       integers exactly, values to |image - host| <= tolerance * max(1, |host|); prints a summary.
+//       only= / skip=: compare only the keys starting with one of the comma-separated prefixes, or all
+//       others (the line count and key order are still checked for every line)
 //   retro_embedded_host stack <image_name> <files.ci...>
 //       worst static stack depth: longest path, weighted by the frame sizes GCC wrote with
 //       -fcallgraph-info=su, through the merged call graph of the image's translation units
@@ -77,8 +79,28 @@ bool parse_line(const std::string& raw, Entry& e) {
 
 bool is_data(const std::string& line) { return !line.empty() && line[0] != '#' && line[0] != '\n'; }
 
+std::vector<std::string> split_prefixes(const std::string& list) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(list);
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
 int compare(const std::string& path, const std::string& image_scalar, const std::string& reference_scalar,
-            double tolerance) {
+            double tolerance, const std::string& filter) {
+  // filter: "" (all keys), "only=<prefixes>" or "skip=<prefixes>"
+  const bool only = filter.rfind("only=", 0) == 0;
+  const bool skip = filter.rfind("skip=", 0) == 0;
+  const std::vector<std::string> prefixes = split_prefixes(only || skip ? filter.substr(5) : std::string());
+  auto selected = [&](const std::string& key) {
+    if (!only && !skip) return true;
+    bool match = false;
+    for (const std::string& p : prefixes) match = match || key.rfind(p, 0) == 0;
+    return only ? match : !match;
+  };
   std::ifstream file(path);
   if (!file) {
     std::cerr << "compare: cannot read image output '" << path << "'\n";
@@ -121,6 +143,7 @@ int compare(const std::string& path, const std::string& image_scalar, const std:
       std::cerr << path << ":" << number << ": key '" << a.key << "', host has '" << b.key << "'\n";
       return 1;
     }
+    if (!selected(a.key)) continue;
     if (b.type == 'i' || a.type == 'i') {
       if (a.type != b.type || a.integer != b.integer) {
         // Statuses must agree always; counts (iterations) only at equal precision.
@@ -150,9 +173,9 @@ int compare(const std::string& path, const std::string& image_scalar, const std:
       worst_key = a.key;
     }
   }
-  std::printf("%s image (%s) vs host (%s): %zu values, %zu bit-identical, max |a-b|/max(1,|b|) = %.3g at %s"
+  std::printf("%s%s image (%s) vs host (%s): %zu values, %zu bit-identical, max |a-b|/max(1,|b|) = %.3g at %s"
               " (tolerance %.3g): %s\n",
-              image_scalar.c_str(), path.c_str(), reference_scalar.c_str(), values, identical, worst,
+              filter.empty() ? "" : ("[" + filter + "] ").c_str(), image_scalar.c_str(), path.c_str(), reference_scalar.c_str(), values, identical, worst,
               worst_key.c_str(), tolerance, failures == 0 ? "PASS" : "FAIL");
   return failures == 0 ? 0 : 1;
 }
@@ -263,20 +286,25 @@ int main(int argc, char** argv) {
     for (const std::string& l : run_host(args[1])) std::cout << l;
     return 0;
   }
-  if (args.size() == 5 && args[0] == "compare") {
+  if ((args.size() == 5 || args.size() == 6) && args[0] == "compare") {
     char* end = nullptr;
     const double tolerance = std::strtod(args[4].c_str(), &end);
     if (end == nullptr || *end != '\0' || !(tolerance >= 0.0)) {
       std::cerr << "compare: tolerance '" << args[4] << "' is not a non-negative number\n";
       return 1;
     }
-    return compare(args[1], args[2], args[3], tolerance);
+    const std::string filter = args.size() == 6 ? args[5] : std::string();
+    if (!filter.empty() && filter.rfind("only=", 0) != 0 && filter.rfind("skip=", 0) != 0) {
+      std::cerr << "compare: filter '" << filter << "' is not only=<prefixes> or skip=<prefixes>\n";
+      return 1;
+    }
+    return compare(args[1], args[2], args[3], tolerance, filter);
   }
   if (args.size() >= 3 && args[0] == "stack") {
     return stack_report(args[1], std::vector<std::string>(args.begin() + 2, args.end()));
   }
   std::cerr << "usage: retro_embedded_host print <double|float>\n"
-               "       retro_embedded_host compare <image_output> <double|float> <double|float> <tolerance>\n"
+               "       retro_embedded_host compare <image_output> <double|float> <double|float> <tolerance> [only=P,..|skip=P,..]\n"
                "       retro_embedded_host stack <image> <file.ci>...\n";
   return 1;
 }

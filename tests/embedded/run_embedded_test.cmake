@@ -7,7 +7,26 @@ set(DOUBLE_TOLERANCE 1e-12)
 # The float image runs the program in single precision; it is compared with the host's DOUBLE answer,
 # so this bounds the single-precision error of the whole chain (float epsilon is 1.2e-7).
 set(FLOAT_TOLERANCE 1e-4)
+# The sections added for issue #11: the Panda DDP (reference problem 1), the DDP-to-RETRO adapter on its
+# plan, and the catching controller.
+set(ISSUE11_KEYS "ddp_panda.,panda_adjust.,controller.")
+# The catching controller, double image: its catch problem differentiates the TCP Jacobian by central
+# differences with h = 1e-6 (control/catch_problem.hpp: d(J(q) qd)/dq), which turns a last-bit
+# difference of the Jacobian (1e-16: newlib's and glibc's sin/cos differ in the last bit at some joint
+# angles) into 1e-10 in the terminal gradient and Hessian, and the time-sliced DDP (18 iterations, not
+# converged when the plan starts) carries that on into the plan and the commands: measured 4.2e-8.
+# So controller.* values are checked to 1e-6 (its states, statuses and counts exactly); every other key,
+# the Panda DDP and the adapter included, to DOUBLE_TOLERANCE. docs/embedded.md, "Why not bit-exact".
+set(DOUBLE_CONTROLLER_TOLERANCE 1e-6)
+# The float image's issue-11 sections are not compared value by value: in single precision the Panda DDP
+# takes another path (52 iterations on the image, 54 on the host float run, 69 in double; the adapter
+# reports ddp_regularised in float, ok in double), and the catch problem's 1e-6 difference step is 8
+# float ulps of a joint angle near 1 rad, so the float plan is decided by rounding (plan values differ
+# by O(1) between the image and the host's float run). What must agree exactly with the host's float run
+# is the behaviour: these status, state and count keys.
+set(FLOAT_ISSUE11_EXACT_KEYS "ddp_panda.gravity_status,ddp_panda.valid,ddp_panda.status,panda_adjust.adapter_status,panda_adjust.coupling_status,panda_adjust.prepare_status,panda_adjust.sensitivity_status,controller.configure,controller.state,controller.final_state,controller.fault,controller.stats_,controller.has_intercept,controller.solver_status,controller.adjust_status,controller.plan_valid")
 set(QEMU_TIMEOUT_S 60)
+set(STACK_BYTES 65536)  # __stack_size in image/mps2_an500.ld
 
 foreach(tool QEMU CROSS_GXX)
   if(NOT ${tool} OR NOT EXISTS "${${tool}}")
@@ -83,12 +102,17 @@ foreach(variant double float)
   run_checked("size ${elf}" "${SIZE}" -A "${elf}")
   message(STATUS "${variant}: arm-none-eabi-size -A:\n${run_output}")
   run_checked("size ${elf}" "${SIZE}" -B "${elf}")
-  message(STATUS "${variant}: arm-none-eabi-size -B (flash = text + data, RAM = data + bss incl. 32 KiB stack):\n${run_output}")
+  message(STATUS "${variant}: arm-none-eabi-size -B (flash = text + data, RAM = data + bss incl. 64 KiB stack):\n${run_output}")
 
   # 4. Worst static stack depth from the call graph GCC wrote (-fcallgraph-info=su).
   file(GLOB ci_files "${WORK_DIR}/CMakeFiles/retro_image_${variant}.dir/*.ci")
   run_checked("stack report" "${HOST_EXE}" stack "retro_image_${variant}" ${ci_files})
   message(STATUS "${run_output}")
+  # The worst static path must fit the stack the linker script reserves (mps2_an500.ld, __stack_size).
+  string(REGEX MATCH "worst static stack depth from reset \\(retro_start\\) = ([0-9]+) bytes" depth_line "${run_output}")
+  if(NOT depth_line OR CMAKE_MATCH_1 GREATER STACK_BYTES)
+    list(APPEND failures "${variant}: worst static stack depth '${CMAKE_MATCH_1}' exceeds the ${STACK_BYTES} B stack")
+  endif()
 
   # 5. Run under QEMU (Cortex-M7). The semihosting console goes to a file chardev: without one, QEMU
   #    sends it to stdout or stderr depending on what they are connected to.
@@ -108,26 +132,46 @@ foreach(variant double float)
     continue()
   endif()
   string(REGEX MATCH "# stack_high_water_bytes [0-9]+" high_water "${image_output}")
-  message(STATUS "${variant}: image ran under QEMU; measured ${high_water} (painted stack, 32 KiB reserved)")
+  message(STATUS "${variant}: image ran under QEMU; measured ${high_water} (painted stack, 64 KiB reserved)")
 
-  # 6. Compare with the host.
+  # 6. Compare with the host: each check is "<host exe> <reference scalar> <tolerance> [filter]".
   if(variant STREQUAL "double")
-    set(checks "double ${DOUBLE_TOLERANCE}")
+    set(checks
+      "${HOST_EXE}|double|${DOUBLE_TOLERANCE}|skip=controller."
+      "${HOST_EXE}|double|${DOUBLE_CONTROLLER_TOLERANCE}|only=controller.")
   else()
-    set(checks "double ${FLOAT_TOLERANCE}")
+    set(checks
+      "${HOST_EXE}|double|${FLOAT_TOLERANCE}|skip=${ISSUE11_KEYS}"
+      "${HOST_EXE}|float|0|only=${FLOAT_ISSUE11_EXACT_KEYS}")
   endif()
-  separate_arguments(check UNIX_COMMAND "${checks}")
-  execute_process(COMMAND "${HOST_EXE}" compare "${out_file}" ${variant} ${check}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  message(STATUS "${out}${err}")
-  if(NOT rc EQUAL 0)
-    list(APPEND failures "${variant}: the image's output differs from the host's (above)")
-  endif()
+  foreach(check IN LISTS checks)
+    string(REPLACE "|" ";" fields "${check}")
+    list(GET fields 0 exe)
+    list(GET fields 1 reference)
+    list(GET fields 2 tolerance)
+    list(GET fields 3 filter)
+    get_filename_component(exe_name "${exe}" NAME)
+    execute_process(COMMAND "${exe}" compare "${out_file}" ${variant} ${reference} ${tolerance} ${filter}
+                    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    message(STATUS "${exe_name}: ${out}${err}")
+    if(NOT rc EQUAL 0)
+      list(APPEND failures "${variant}: the image's output differs from ${exe_name} (${reference}, ${filter}) (above)")
+    endif()
+  endforeach()
   if(variant STREQUAL "float")
-    # Information: float on the target against float on the host.
-    execute_process(COMMAND "${HOST_EXE}" compare "${out_file}" float float ${FLOAT_TOLERANCE}
+    # Information: float on the target against the host's float run (the sections compared by value),
+    # and the issue-11 sections' values against the host's double run (no bound: see above).
+    execute_process(COMMAND "${HOST_EXE}" compare "${out_file}" float float ${FLOAT_TOLERANCE} skip=${ISSUE11_KEYS}
                     OUTPUT_VARIABLE out ERROR_VARIABLE err)
     message(STATUS "(information) ${out}")
+    execute_process(COMMAND "${HOST_EXE}" compare "${out_file}" float double inf only=${ISSUE11_KEYS}
+                    OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    message(STATUS "(information, issue-11 sections against the host's double run) ${out}")
+  else()
+    # Information: every key, one figure.
+    execute_process(COMMAND "${HOST_EXE}" compare "${out_file}" double double ${DOUBLE_CONTROLLER_TOLERANCE}
+                    OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    message(STATUS "(information, all keys) ${out}")
   endif()
 endforeach()
 

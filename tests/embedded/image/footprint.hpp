@@ -13,6 +13,9 @@
 #include "retro/adjust/paper_form.hpp"
 #include "retro/adjust/sensitivity_form.hpp"
 #include "retro/belief/belief_trajectory.hpp"
+#include "retro/control/catching_controller.hpp"
+#include "retro/control/ddp_catch_planner.hpp"
+#include "retro/control/plan.hpp"
 #include "retro/ddp/problem.hpp"
 #include "retro/ddp/solution.hpp"
 #include "retro/ddp/workspace.hpp"
@@ -47,5 +50,19 @@ inline constexpr std::size_t kAdjustBytes =
     sizeof(adjust::Nominal<S, 14, 7, T>) + sizeof(adjust::PaperWorkspace<S, 14, 7, T>) +
     2 * sizeof(adjust::Adjustment<S, 14, 7, T>) + sizeof(adjust::SensitivityCache<S, 7, T>) +
     sizeof(adjust::SensitivityWorkspace<S, 14, 7, T>) + 2 * sizeof(belief::BeliefTrajectory<S, T>);
+
+// The catching controller at planner horizon T: the DdpCatchPlanner (catch problem NX 14, NU 7: DDP
+// workspace and solution, the RETRO nominal, caches, workspaces, adjustment, two belief trajectories) and
+// the CatchingController (plan, tracker, two belief trajectories, event log, settings).
+template <typename S, int T>
+inline constexpr std::size_t kPlannerBytes = sizeof(control::DdpCatchPlanner<S, T>);
+template <typename S, int T>
+inline constexpr std::size_t kControllerBytes =
+    sizeof(control::CatchingController<control::DdpCatchPlanner<S, T>, model::ArmModel<S>, model::ArmData<S>>);
+// What the controller's tick keeps on the stack and grows with T: react() holds a candidate Plan and a
+// posterior belief trajectory, start_first_plan() a belief trajectory.
+template <typename S, int T>
+inline constexpr std::size_t kTickStackTBytes =
+    sizeof(control::Plan<S, 14, 7, T>) + sizeof(belief::BeliefTrajectory<S, T>);
 
 }  // namespace retro::embedded

@@ -12,8 +12,9 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 1M
 }
 
-/* Main stack (MSP). Checked at run time with a painted watermark (startup.cpp). */
-__stack_size = 32K;
+/* Main stack (MSP). Checked at run time with a painted watermark (startup.cpp). 64 KiB: the catching
+   controller's worst static path at T = 20 (react -> export_plan -> fill_nominal) is 47 KiB (docs/embedded.md). */
+__stack_size = 64K;
 
 SECTIONS
 {

@@ -20,7 +20,12 @@
 #include "retro/belief/ball_tracker.hpp"
 #include "retro/belief/belief_trajectory.hpp"
 #include "retro/belief/kl_divergence.hpp"
+#include "retro/adjust/ddp_adapter.hpp"
+#include "retro/adjust/panda_coupling.hpp"
+#include "retro/control/catching_controller.hpp"
+#include "retro/control/ddp_catch_planner.hpp"
 #include "retro/ddp/lq_problem.hpp"
+#include "retro/ddp/panda_torque_problem.hpp"
 #include "retro/ddp/solver.hpp"
 #include "retro/model/arm_data.hpp"
 #include "retro/model/arm_model.hpp"
@@ -61,6 +66,20 @@ void run_libm_section(Report& r) noexcept {
 
 inline constexpr int kBeliefHorizon = 10;  // belief trajectory steps of the image
 inline constexpr int kLqHorizon = 10;      // generic DDP solver on a small box-constrained LQ problem
+// Panda DDP, reference problem 1 (torque form, dt 10 ms). T = 10: every iteration runs the ABA
+// derivatives (dual numbers) at each knot, the dominant cost under QEMU's TCG (docs/embedded.md).
+inline constexpr int kPandaHorizon = 10;
+// The catching controller's planner horizon (DdpCatchPlanner<S, T>). The firmware default is 50
+// (about 1 MB of planner alone, docs/controller.md); 20 fits a 1 MiB part with the rest of this program
+// and the 64 KiB stack (react() keeps a Plan<T> on the stack; worst static path 47 KiB at T = 20). docs/embedded.md has the
+// largest T that fits.
+inline constexpr int kControllerHorizon = 20;
+inline constexpr int kControllerTicks = 80;  // 1 kHz ticks of the fixed throw (idle -> ... -> adjusting)
+
+template <typename S>
+using ImagePlanner = control::DdpCatchPlanner<S, kControllerHorizon>;
+template <typename S>
+using ImageController = control::CatchingController<ImagePlanner<S>, model::ArmModel<S>, model::ArmData<S>>;
 
 // Everything large of the program, in one object the caller puts in static storage (the image's .bss).
 template <typename S>
@@ -80,6 +99,23 @@ struct ProgramState {
   adjust::SensitivityCache<S, 2, kLqHorizon> sensitivity_cache{};
   adjust::SensitivityWorkspace<S, 4, 2, kLqHorizon> sensitivity_ws{};
   adjust::Adjustment<S, 4, 2, kLqHorizon> sensitivity{};
+  // Panda DDP (reference problem 1) and the DDP-to-RETRO adapter on its plan.
+  ddp::PandaTorqueProblem<S> panda{};
+  ddp::Solver<ddp::PandaTorqueProblem<S>, kPandaHorizon> panda_solver{};
+  typename ddp::PandaTorqueProblem<S>::Data panda_data{};
+  adjust::DdpAdapterScratch<ddp::PandaTorqueProblem<S>> panda_scratch{};
+  adjust::Nominal<S, 14, 7, kPandaHorizon> panda_nominal{};
+  std::array<belief::Gaussian3<S>, kPandaHorizon + 1> panda_prior{};
+  std::array<belief::Gaussian3<S>, kPandaHorizon + 1> panda_posterior{};
+  adjust::SensitivityCache<S, 7, kPandaHorizon> panda_cache{};
+  adjust::SensitivityWorkspace<S, 14, 7, kPandaHorizon> panda_sens_ws{};
+  adjust::Adjustment<S, 14, 7, kPandaHorizon> panda_adjustment{};
+  // The catching controller with its DDP planner (the planner refers to `arm`, declared above).
+  ImagePlanner<S> planner{arm};
+  model::ArmData<S> controller_arm_data{};
+  ImageController<S> controller{planner, arm, controller_arm_data};
+  control::TickInput<S> tick_in{};
+  control::TickOutput<S> tick_out{};
 };
 
 // Section "belief": eight camera observations of a throw (fixed, with fixed pseudo-noise) through the
@@ -249,6 +285,137 @@ void run_adjust_section(Report& r, ProgramState<S>& st) noexcept {
   r.matrix("adjust.committed_u0", n.u_bar[0]);
 }
 
+// Section "ddp_panda": reference problem 1 of docs/ddp.md (tests/ddp/panda_fixtures.hpp): the torque form,
+// p* = (0.6, 0, 0.5), x0 = (q_home, 0), u_ref = g(q_home), dt = 10 ms, here at T = kPandaHorizon, cold
+// started at u_ref, with the solver's default settings.
+template <typename S>
+void run_ddp_panda_section(Report& r, ProgramState<S>& st) noexcept {
+  constexpr int T = kPandaHorizon;
+  auto& p = st.panda;
+  p.model = st.arm;
+  p.dt = S(0.01);
+  const model::JointVec<S> q0 = model::panda_home<S>();
+  p.cost.q_ref = q0;
+  p.cost.qd_ref.setZero();
+  r.integer("ddp_panda.gravity_status", static_cast<long>(model::gravity_torque(p.model, st.arm_data, q0, p.cost.u_ref)));
+  r.integer("ddp_panda.valid", p.valid() ? 1 : 0);
+  auto& solver = st.panda_solver;
+  ddp::cold_start(solver.solution, p.cost.u_ref);
+  const auto status = solver.solve(p, ddp::PandaTorqueProblem<S>::initial_state(q0, model::JointVec<S>::Zero()));
+  const auto& sol = solver.solution;
+  r.integer("ddp_panda.status", static_cast<long>(status));
+  r.integer("ddp_panda.iterations", sol.iterations);
+  r.value("ddp_panda.cost", 0, sol.cost);
+  r.matrix("ddp_panda.u_bar0", sol.u_bar[0]);
+  r.matrix("ddp_panda.u_bar_last", sol.u_bar[T - 1]);
+  r.matrix("ddp_panda.x_bar_T", sol.x_bar[T]);
+  r.matrix("ddp_panda.K0_row0", sol.K[0].row(0));
+  (void)model::forward_kinematics(p.model, st.panda_data.arm, model::JointVec<S>(sol.x_bar[T].template head<7>()));
+  r.matrix("ddp_panda.tcp_T", st.panda_data.arm.tcp_position);
+}
+
+// Section "panda_adjust": the DDP-to-RETRO adapter on the Panda plan (nominal_from_ddp, the torque form's
+// target coupling), then the sensitivity form for a belief shift of the target (prior at p*, the
+// posterior 2 cm off), as the planner does it.
+template <typename S>
+void run_panda_adjust_section(Report& r, ProgramState<S>& st) noexcept {
+  constexpr int T = kPandaHorizon;
+  auto& n = st.panda_nominal;
+  const auto& p = st.panda;
+  r.integer("panda_adjust.adapter_status",
+            static_cast<long>(adjust::nominal_from_ddp<ddp::PandaTorqueProblem<S>, T>(
+                p, st.panda_data, st.panda_scratch, st.panda_solver.solution, S(0), p.dt, n)));
+  r.integer("panda_adjust.coupling_status", static_cast<long>(adjust::set_target_coupling<S, T>(p, st.panda_data, n)));
+  r.matrix("panda_adjust.l_uu0_diag", n.l_uu[0].diagonal());
+  r.matrix("panda_adjust.task_point_T", n.task_point[T]);
+  for (int t = 0; t <= T; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    const S s_t = static_cast<S>(t) / static_cast<S>(T);
+    st.panda_prior[i].mean = p.cost.target;
+    st.panda_prior[i].covariance = S(1e-4) * Mat3<S>::Identity();
+    st.panda_posterior[i].mean = p.cost.target + Vec3<S>(S(0.02), S(-0.01) * s_t, S(0.01));
+    st.panda_posterior[i].covariance = S(1.2e-4) * Mat3<S>::Identity();
+  }
+  r.integer("panda_adjust.prepare_status", static_cast<long>(adjust::prepare_sensitivity(n, st.panda_cache)));
+  r.integer("panda_adjust.sensitivity_status",
+            static_cast<long>(adjust::sensitivity_adjust(n, st.panda_cache, st.panda_prior, st.panda_posterior,
+                                                         st.panda_sens_ws, st.panda_adjustment)));
+  r.matrix("panda_adjust.du0", st.panda_adjustment.delta_u[0]);
+  r.matrix("panda_adjust.du_last", st.panda_adjustment.delta_u[T - 1]);
+  r.matrix("panda_adjust.dx_T", st.panda_adjustment.delta_x[T]);
+}
+
+// Section "controller": the catching controller (DdpCatchPlanner<S, kControllerHorizon>, RETRO
+// sensitivity form, torque interface) through kControllerTicks 1 kHz ticks of a fixed throw. The arm is
+// held at q_home (measured state constant, stamps advancing); a camera frame every 5 ticks (200 Hz) of a
+// drag-free ballistic ball from (3, 0.4, 1.3), closed form in S with a fixed pseudo-noise pattern. The
+// settings shorten the planning lead (plan_max_ticks 10) so that the run passes idle -> tracking ->
+// planning -> executing (-> adjusting) within the tick budget.
+template <typename S>
+void run_controller_section(Report& r, ProgramState<S>& st) noexcept {
+  control::ControllerSettings<S> cs;
+  cs.plan_max_ticks = 10;
+  const control::InterceptSettings<S> is{};
+  belief::BallTrackerModel<S> tm;
+  tm.settings.measurement_sigma_m = S(0.002);
+  auto& c = st.controller;
+  r.integer("controller.configure", c.configure(cs, is, tm) ? 1 : 0);
+  const S noise[5][3] = {{S(0.0008), S(-0.0005), S(0.0003)},
+                         {S(-0.0004), S(0.0007), S(-0.0006)},
+                         {S(0.0002), S(-0.0009), S(0.0005)},
+                         {S(-0.0007), S(0.0001), S(0.0008)},
+                         {S(0.0005), S(0.0004), S(-0.0002)}};
+  // Ball: released at t = 0 from p0 with v0, p(t) = p0 + v0 t + g t^2 / 2 (aimed to pass near (0.5, 0.1, 0.5)).
+  const Vec3<S> p0(S(3), S(0.4), S(1.3));
+  const Vec3<S> v0(S(-3.125), S(-0.375), S(3.0));
+  auto& in = st.tick_in;
+  auto& out = st.tick_out;
+  for (int tick = 0; tick < kControllerTicks; ++tick) {
+    const S t = S(0.001) * static_cast<S>(tick);
+    in.now_s = t;
+    in.q = cs.q_home;
+    in.qd.setZero();
+    in.joint_stamp_s = t;
+    in.observation_count = 0;
+    if (tick % 5 == 0) {
+      const auto k = static_cast<std::size_t>((tick / 5) % 5);
+      auto& o = in.observations[0];
+      o.t_s = t;
+      o.position_m = p0 + t * v0 + Vec3<S>(noise[k][0], noise[k][1], noise[k][2]);
+      o.position_m.z() -= S(4.905) * t * t;
+      o.valid = true;
+      in.observation_count = 1;
+    }
+    c.tick(in, out);
+    r.integer("controller.state", static_cast<long>(out.state));
+    r.matrix("controller.command", out.value);
+  }
+  r.integer("controller.final_state", static_cast<long>(c.state()));
+  r.integer("controller.fault", static_cast<long>(c.fault()));
+  const auto& stats = c.stats();
+  r.integer("controller.stats_fused", static_cast<long>(stats.fused));
+  r.integer("controller.stats_plans", static_cast<long>(stats.plans));
+  r.integer("controller.stats_adjustments", static_cast<long>(stats.adjustments));
+  r.integer("controller.stats_kl_triggers", static_cast<long>(stats.kl_triggers));
+  r.integer("controller.stats_planner_iterations", static_cast<long>(stats.planner_iterations));
+  r.integer("controller.has_intercept", c.has_intercept() ? 1 : 0);
+  r.value("controller.intercept_time", 0, c.intercept().time_s);
+  r.matrix("controller.intercept_point", c.intercept().point_m);
+  r.value("controller.last_max_kl", 0, c.last_max_kl());
+  const auto& sol = st.planner.solution();
+  r.integer("controller.solver_status", static_cast<long>(st.planner.last_solver_status()));
+  r.integer("controller.solver_iterations", sol.iterations);
+  r.value("controller.plan_cost", 0, sol.cost);
+  r.integer("controller.adjust_status", static_cast<long>(st.planner.last_adjust_status()));
+  const auto& plan = c.plan();
+  r.integer("controller.plan_valid", plan.valid ? 1 : 0);
+  r.value("controller.plan_t0", 0, plan.t0_s);
+  r.value("controller.plan_dt", 0, plan.dt_s);
+  r.matrix("controller.plan_u0", plan.u[0]);
+  r.matrix("controller.plan_u_last", plan.u[kControllerHorizon - 1]);
+  r.matrix("controller.plan_x_T", plan.x[kControllerHorizon]);
+}
+
 // Runs every section; returns 0 (a failing firmware status is printed and compared, not fatal here).
 template <typename S>
 int run_program(Report& r, ProgramState<S>& st) noexcept {
@@ -258,6 +425,9 @@ int run_program(Report& r, ProgramState<S>& st) noexcept {
   run_belief_section<S>(r, st);
   run_ddp_lq_section<S>(r, st);
   run_adjust_section<S>(r, st);
+  run_ddp_panda_section<S>(r, st);
+  run_panda_adjust_section<S>(r, st);
+  run_controller_section<S>(r, st);
   r.integer("end.lines", r.lines() + 1);
   return 0;
 }
