@@ -21,8 +21,17 @@ function(retro_add_test name)
   retro_target_warnings(${name})
   gtest_discover_tests(${name}
     DISCOVERY_MODE PRE_TEST
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT}
     WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+  # Labels are set after discovery: gtest_discover_tests' PROPERTIES (CMake 3.25) flattens a list value,
+  # so "sim;faults" would keep only the first label. The discovery script defines ${name}_TESTS; this
+  # file, included after it, labels those tests.
+  if(ARG_LABELS)
+    set(labels_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+    file(WRITE "${labels_file}"
+         "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${ARG_LABELS}\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_file}")
+  endif()
 endfunction()
 
 # retro_add_benchmark(<name> SOURCES <files...> [LIBS <targets...>])
