@@ -1,6 +1,8 @@
 // The CANopen master against seven simulated CiA 402 drives on the in-memory bus (no kernel needed).
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 
 #include "can_test_rig.hpp"
@@ -175,6 +177,9 @@ void expect_safe_state(Rig& r, hal::TripReason why, int extra_budget = 0) {
   // Bound: quick_stop_cycles of quick stop, disable voltage, one SYNC to act, one cycle to confirm.
   const int m = r.run_until([&] { return r.master.safe_state_reached(); }, quick + 3);
   EXPECT_LE(m, quick + 3);
+  // The figures of docs/faults.md: cycles (1 ms) from the injection to the trip and on to the safe state.
+  std::printf("[fault] %-16s trip after %d cycles, safe state %d cycles later\n", to_string(r.master.trip_reason()),
+              n, m);
   EXPECT_EQ(r.master.state(), hal::ArmState::fault);
   for (int i = 0; i < 7; ++i) {
     const auto p = r.drives.drive(i).power();
@@ -253,8 +258,10 @@ TEST(CanopenMasterSafety, SilentDriveGoesStale) {
   ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
   r.drives.drive(1).set_silent(true);
   const int quick = test::test_master_config().quick_stop_cycles;
-  ASSERT_LE(r.run_until([&] { return r.master.trip_reason() != hal::TripReason::none; }, 10), 10);
+  const int n = r.run_until([&] { return r.master.trip_reason() != hal::TripReason::none; }, 10);
+  ASSERT_LE(n, 10);
   EXPECT_EQ(r.master.trip_reason(), hal::TripReason::stale);
+  std::printf("[fault] stale            trip after %d cycles\n", n);
   EXPECT_EQ(r.master.trip_axis(), 1);
   // The silent drive cannot be reached; the others reach the safe state.
   EXPECT_LE(r.run_until([&] {
@@ -273,6 +280,8 @@ TEST(CanopenMasterSafety, MissedSyncWindows) {
   }
   EXPECT_EQ(r.master.trip_reason(), hal::TripReason::missed_sync);
   EXPECT_GE(r.master.counters().missed_syncs, 3u);
+  std::printf("[fault] missed_sync      trip after %llu late cycles\n",
+              static_cast<unsigned long long>(r.master.counters().missed_syncs));
 }
 
 TEST(CanopenMasterSafety, UserQuickStopHoldsUntilDisable) {
