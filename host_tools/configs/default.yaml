@@ -24,10 +24,12 @@ controller:
   warm_iterations: 2            # warm_start_mpc: DDP iterations per camera frame (one per tick)
   min_horizon_s: 0.08           # s: no adjustment or re-plan closer than this to the intercept
   catch_window_s: 0.15          # s: `catching` state from t_intercept - window to t_intercept + window
-  retreat_duration_s: 1.0       # s: minimum-jerk return to q_home after the catch window
+  retreat_duration_s: 1.0       # s: minimum-jerk return to q_home after the catch window (at least: stretched to 90 % of the limits)
   give_up_after_s: 3.0          # s after the track started without a plan: back to idle
   joint_stale_s: 0.005          # s: joint state not refreshed for this long -> safe stop
   ball_stale_s: 0.2             # s: no camera frame for this long while planning/executing -> safe stop
+  joint_jump_rad: 0.01          # rad: a joint moving more than this + max_joint_speed_rad_s * dt between
+  max_joint_speed_rad_s: 3.0    #   two samples is an encoder jump -> safe stop (joint_state_jump)
   tracking:                     # inner law of the torque interface: qdd = qdd_ref + kp e + kd e'
     kp: [400, 400, 400, 400, 400, 400, 400]   # 1/s^2
     kd: [40, 40, 40, 40, 40, 40, 40]          # 1/s

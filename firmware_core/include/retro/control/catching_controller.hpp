@@ -268,11 +268,11 @@ class CatchingController {
         break;
       }
       case ControllerState::retreating: {
-        const S f_raw = (in.now_s + dt - retreat_t0_) / settings_.retreat_duration_s;
+        const S f_raw = (in.now_s + dt - retreat_t0_) / retreat_duration_s_;
         const S f = f_raw < S(0) ? S(0) : (f_raw > S(1) ? S(1) : f_raw);
-        // minimum-jerk blend s(f) = 10 f^3 - 15 f^4 + 6 f^5
-        const S b = f * f * f * (S(10) - S(15) * f + S(6) * f * f);
-        q_request = retreat_from_ + b * (settings_.q_home - retreat_from_);
+        // quintic in f (Horner): starts at the commanded position, velocity and acceleration of the
+        // retreat's first tick and ends at rest at q_home (begin_retreat has the coefficients)
+        q_request = retreat_c_[0] + f * (retreat_c_[1] + f * (retreat_c_[2] + f * (retreat_c_[3] + f * (retreat_c_[4] + f * retreat_c_[5]))));
         if (f >= S(1) && (cmd_.q - settings_.q_home).cwiseAbs().maxCoeff() < S(1e-3)) {
           state_ = ControllerState::finished;
         }
@@ -519,10 +519,40 @@ class CatchingController {
     return all_finite(q_request);
   }
 
+  // The retreat: a quintic to q_home that starts with the commanded position, velocity and acceleration
+  // (so the limiter never has to bend the reference at the start: a jump in the reference velocity made
+  // the jerk-limited command hunt, and in torque mode that hunting drove the inner law into the torque
+  // rate limit and a growing oscillation, 13 rad/s on 2 of 100 random throws, stopped by the encoder
+  // plausibility check) and ends at rest. Its duration is stretched so that a minimum-jerk move of the
+  // same distance d stays inside 90 % of the limits: peaks 1.875 d/D (speed), 5.7735 d/D^2
+  // (acceleration), 60 d/D^3 (jerk).
   void begin_retreat(S now_s) noexcept {
     state_ = ControllerState::retreating;
     retreat_t0_ = now_s;
-    retreat_from_ = cmd_.q;
+    const S f = S(0.9);
+    S duration = settings_.retreat_duration_s;
+    for (int i = 0; i < 7; ++i) {
+      const S d = std::abs(settings_.q_home(i) - cmd_.q(i)) + std::abs(cmd_.qd(i)) * settings_.retreat_duration_s;
+      const S by_speed = S(1.875) * d / (f * settings_.limits.qd_max(i));
+      const S by_accel = std::sqrt(S(5.7735) * d / (f * settings_.limits.qdd_max(i)));
+      const S by_jerk = std::cbrt(S(60) * d / (f * settings_.limits.jerk_max(i)));
+      if (by_speed > duration) duration = by_speed;
+      if (by_accel > duration) duration = by_accel;
+      if (by_jerk > duration) duration = by_jerk;
+    }
+    const S D = is_finite(duration) ? duration : settings_.retreat_duration_s;
+    retreat_duration_s_ = D;
+    // q(f) = c0 + c1 f + ... + c5 f^5 on f = (t - t0) / D with q(0) = q0, q'(0) = v0 D, q''(0) = a0 D^2,
+    // q(1) = q_home, q'(1) = q''(1) = 0.
+    const JV h = settings_.q_home - cmd_.q;
+    const JV v = cmd_.qd * D;
+    const JV a = cmd_.qdd * (D * D);
+    retreat_c_[0] = cmd_.q;
+    retreat_c_[1] = v;
+    retreat_c_[2] = S(0.5) * a;
+    retreat_c_[3] = S(10) * h - S(6) * v - S(1.5) * a;
+    retreat_c_[4] = S(-15) * h + S(8) * v + S(1.5) * a;
+    retreat_c_[5] = S(6) * h - S(3) * v - S(0.5) * a;
   }
 
   // Limit the request, run the inner law, write the output.
@@ -590,8 +620,9 @@ class CatchingController {
   CommandState<S> cmd_{};
   JV tau_prev_ = JV::Zero();
   JV hold_q_ = JV::Zero();
-  JV retreat_from_ = JV::Zero();
+  JV retreat_c_[6] = {JV::Zero(), JV::Zero(), JV::Zero(), JV::Zero(), JV::Zero(), JV::Zero()};  // retreat quintic
   S retreat_t0_ = S(0);
+  S retreat_duration_s_ = S(1);  // this retreat's duration (begin_retreat)
   S track_start_s_ = S(0);
   S next_plan_t0_ = S(0);
   S replan_t0_ = S(0);

@@ -117,7 +117,7 @@ struct ControllerSettings {
   int warm_iterations = 2;              // warm_start_mpc: DDP iterations per observation
   Scalar min_horizon_s = Scalar(0.08);  // s: below this before the intercept, no more re-planning
   Scalar catch_window_s = Scalar(0.15); // s: catching state from t_intercept - window to t_intercept + window
-  Scalar retreat_duration_s = Scalar(1.0);  // s: smooth return to q_home
+  Scalar retreat_duration_s = Scalar(1.0);  // s: smooth return to q_home (at least: stretched to 90 % of the limits)
   Scalar give_up_after_s = Scalar(3.0);     // s after the track started without a plan: back to idle
 
   // faults
