@@ -3,3 +3,4 @@
 retro_add_test(test_control_limits SOURCES test_command_limits.cpp LABELS control)
 retro_add_test(test_control_controller SOURCES test_controller.cpp LABELS control)
 retro_add_test(test_control_event_log SOURCES test_event_log.cpp LABELS control)
+retro_add_test(test_control_catch_problem SOURCES test_catch_problem.cpp LABELS control)

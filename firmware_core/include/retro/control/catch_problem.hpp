@@ -15,12 +15,15 @@
 // uses only the arm model's forward kinematics and position Jacobian.
 //
 // Derivatives: the dynamics are linear (constant f_x, f_u); the cost Hessians are Gauss-Newton; the
-// terminal velocity residual's q-derivative d(J(q) qd)/dq is a central difference of the Jacobian
-// (step 1e-6 rad, 14 Jacobian evaluations at the terminal knot only).
+// terminal velocity residual's q-derivative d(J(q) qd)/dq is the closed form of the revolute chain
+// (ddp::tcp_jacobian_times_vector_derivative, the torque problem's own). It replaced a central
+// difference (step 1e-6 rad) that turned last-bit differences of sin/cos between libms into 1e-10 in
+// the gradient, so the plans of the Cortex-M7 image and the host differed by 4e-8 (docs/embedded.md).
 #include <cstdint>
 
 #include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
+#include "retro/ddp/panda_costs.hpp"
 #include "retro/ddp/problem.hpp"
 #include "retro/model/arm_data.hpp"
 #include "retro/model/arm_model.hpp"
@@ -114,22 +117,13 @@ class CatchProblem {
   S terminal_derivatives(Data& data, const X& x, X& l_x, Mat<S, NX, NX>& l_xx) const noexcept {
     const Vec<S, 7> q = x.template head<7>();
     const Vec<S, 7> qd = x.template tail<7>();
-    Mat<S, 3, 7> J;
-    model::tcp_position_jacobian(*model, data.arm, q, J);
+    Mat<S, 6, 7> J6;
+    model::tcp_jacobian(*model, data.arm, q, J6);
+    const Mat<S, 3, 7> J = J6.template topRows<3>();
     const Vec3<S> e = data.arm.tcp_position - target_m;
     const Vec3<S> ev = J * qd - hand_velocity_m_s;
-    // d(J(q) qd)/dq by central differences
-    Mat<S, 3, 7> Jv_q;
-    constexpr S h = S(1e-6);
-    for (int i = 0; i < 7; ++i) {
-      Vec<S, 7> qp = q, qm = q;
-      qp(i) += h;
-      qm(i) -= h;
-      Mat<S, 3, 7> Jp, Jm;
-      model::tcp_position_jacobian(*model, data.arm, qp, Jp);
-      model::tcp_position_jacobian(*model, data.arm, qm, Jm);
-      Jv_q.col(i) = (Jp * qd - Jm * qd) / (S(2) * h);
-    }
+    Mat<S, 3, 7> Jv_q;  // d(J(q) qd)/dq
+    ddp::tcp_jacobian_times_vector_derivative(J6, qd, Jv_q);
     l_x.setZero();
     l_xx.setZero();
     l_x.template head<7>() = weights.position * (J.transpose() * e) + weights.velocity * (Jv_q.transpose() * ev);
