@@ -66,4 +66,25 @@ BallThrow sample_throw(const ThrowDistribution& d, const BallConfig& ball, SimRa
   return t;
 }
 
+BallThrow reference_catch_throw() {
+  BallThrow t;
+  t.release_time_s = 0.1;
+  t.position_m = Eigen::Vector3d(3.0, 0.1, 1.3);
+  t.target_m = Eigen::Vector3d(0.5, 0.0, 0.55);
+  t.flight_time_s = 0.9;
+  const Eigen::Vector3d g(0, 0, -9.81);
+  t.velocity_mps = (t.target_m - t.position_m) / t.flight_time_s - 0.5 * g * t.flight_time_s;
+  return t;
+}
+
+belief::BallParams<double> belief_ball_params(const BallConfig& ball) {
+  belief::BallParams<double> b;
+  b.mass_kg = ball.mass_kg;
+  b.radius_m = ball.radius_m;
+  b.drag_coefficient = ball.drag_coefficient;
+  b.air_density_kg_m3 = ball.air_density_kgpm3;
+  b.gravity_m_s2 = ball.gravity_mps2;
+  return b;
+}
+
 }  // namespace retro::sim

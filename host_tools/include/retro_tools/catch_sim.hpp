@@ -47,6 +47,25 @@ struct CatchConfig {
 // (release position and velocity, integrated by the same drag model) at the time tracking starts.
 [[nodiscard]] control::Intercept<double> true_intercept(const CatchConfig& cfg, const sim::BallThrow& t);
 
+// The set-up every closed-loop run shares (run_catch, retro timing): the controller configured for
+// `method` with the config's settings and intercept rule and a tracker whose ball model is the plant's
+// ball (the oracle also gets the true intercept). False when the settings are invalid (the controller
+// is then in safe_stop with invalid_settings).
+template <typename Controller>
+[[nodiscard]] bool configure_catch_controller(Controller& controller, const CatchConfig& cfg, control::Method method,
+                                              const sim::BallThrow& ball_throw) {
+  control::ControllerSettings<double> cs = cfg.controller;
+  cs.method = method;
+  belief::BallTrackerModel<double> tm = cfg.tracker;
+  tm.ball = sim::belief_ball_params(cfg.sim.plant.ball);
+  if (!controller.configure(cs, cfg.intercept, tm)) return false;
+  if (method == control::Method::oracle) controller.set_oracle_intercept(true_intercept(cfg, ball_throw));
+  return true;
+}
+
+// The simulation configuration of a run: cfg.sim at the controller's control period.
+[[nodiscard]] sim::SimConfig catch_sim_config(const CatchConfig& cfg);
+
 struct TraceRow {
   double t_s = 0;
   int state = 0;

@@ -26,16 +26,7 @@ namespace retro::tools {
 using Planner = control::DdpCatchPlanner<double, kCatchHorizon>;
 using Controller = control::CatchingController<Planner, model::ArmModel<double>, model::ArmData<double>>;
 
-sim::BallThrow CatchConfig::default_catch_throw() {
-  sim::BallThrow t;
-  t.release_time_s = 0.1;
-  t.position_m = Eigen::Vector3d(3.0, 0.1, 1.3);
-  t.target_m = Eigen::Vector3d(0.5, 0.0, 0.55);
-  t.flight_time_s = 0.9;
-  const Eigen::Vector3d g(0, 0, -9.81);
-  t.velocity_mps = (t.target_m - t.position_m) / t.flight_time_s - 0.5 * g * t.flight_time_s;
-  return t;
-}
+sim::BallThrow CatchConfig::default_catch_throw() { return sim::reference_catch_throw(); }
 
 CatchConfig default_catch_config() { return CatchConfig{}; }
 
@@ -227,6 +218,8 @@ void read_config(Section& top, CatchConfig& c) {
     s.number("give_up_after_s", k.give_up_after_s, 0.0, 60.0);
     s.number("joint_stale_s", k.joint_stale_s, 0.0, 1.0);
     s.number("ball_stale_s", k.ball_stale_s, 0.0, 10.0);
+    s.number("joint_jump_rad", k.joint_jump_rad, 0.0, 10.0);
+    s.number("max_joint_speed_rad_s", k.max_joint_speed_rad_s, 0.0, 100.0);
     auto tr = s.sub("tracking");
     tr.vector<7>("kp", k.tracking.kp);
     tr.vector<7>("kd", k.tracking.kd);
@@ -359,12 +352,7 @@ std::string load_catch_config(const std::string& path, CatchConfig& out) {
 }
 
 control::Intercept<double> true_intercept(const CatchConfig& cfg, const sim::BallThrow& t) {
-  belief::BallParams<double> ball = cfg.tracker.ball;
-  ball.mass_kg = cfg.sim.plant.ball.mass_kg;
-  ball.radius_m = cfg.sim.plant.ball.radius_m;
-  ball.drag_coefficient = cfg.sim.plant.ball.drag_coefficient;
-  ball.air_density_kg_m3 = cfg.sim.plant.ball.air_density_kgpm3;
-  ball.gravity_m_s2 = cfg.sim.plant.ball.gravity_mps2;
+  const belief::BallParams<double> ball = sim::belief_ball_params(cfg.sim.plant.ball);
   // the controller starts planning about min_fused + init observations camera frames after release
   const double frames = cfg.tracker.settings.init_observations + cfg.controller.min_fused_observations;
   const double t_plan = t.release_time_s + frames / cfg.sim.camera.rate_hz + cfg.sim.camera.latency_s;
@@ -494,6 +482,12 @@ class InstrumentedTask final : public hal::PeriodicTask {
 
 }  // namespace
 
+sim::SimConfig catch_sim_config(const CatchConfig& cfg) {
+  sim::SimConfig sc = cfg.sim;
+  sc.control_period = hal::from_seconds(cfg.controller.control_period_s);
+  return sc;
+}
+
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
                        ArmBackend backend) {
@@ -504,22 +498,12 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
   world.planner = std::make_unique<Planner>(world.arm);
   world.planner->configure(cfg.planner);
   world.controller = std::make_unique<Controller>(*world.planner, world.arm, world.data);
-  control::ControllerSettings<double> cs = cfg.controller;
-  cs.method = method;
-  belief::BallTrackerModel<double> tm = cfg.tracker;
-  tm.ball.mass_kg = cfg.sim.plant.ball.mass_kg;
-  tm.ball.radius_m = cfg.sim.plant.ball.radius_m;
-  tm.ball.drag_coefficient = cfg.sim.plant.ball.drag_coefficient;
-  tm.ball.air_density_kg_m3 = cfg.sim.plant.ball.air_density_kgpm3;
-  tm.ball.gravity_m_s2 = cfg.sim.plant.ball.gravity_mps2;
-  if (!world.controller->configure(cs, cfg.intercept, tm)) {
+  if (!configure_catch_controller(*world.controller, cfg, method, ball_throw)) {
     s.status = "invalid_settings";
     return s;
   }
-  if (method == control::Method::oracle) world.controller->set_oracle_intercept(true_intercept(cfg, ball_throw));
-
-  sim::SimConfig sc = cfg.sim;
-  sc.control_period = hal::from_seconds(cfg.controller.control_period_s);
+  const control::ControllerSettings<double>& cs = world.controller->settings();
+  const sim::SimConfig sc = catch_sim_config(cfg);
   auto runner = std::make_unique<sim::LockstepRunner>(sc);
   const std::string err = runner->reset(cfg.controller.q_home, ball_throw, seed);
   if (!err.empty()) {

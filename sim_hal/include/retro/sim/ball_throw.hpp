@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include "retro/belief/ball_dynamics.hpp"
 #include "retro/sim/plant_config.hpp"
 
 namespace retro::sim {
@@ -51,5 +52,14 @@ struct ThrowDistribution {
 // the generator; tests use their own references).
 [[nodiscard]] Eigen::Vector3d ballistic_position(const BallConfig& ball, const Eigen::Vector3d& p0,
                                                  const Eigen::Vector3d& v0, double t_s, double dt_s);
+
+// The reference throw (`retro sim` without a scenario, the fault campaign, the determinism pin): released at
+// t = 0.1 s from (3, 0.1, 1.3) m, aimed without drag at (0.5, 0, 0.55) m in 0.9 s (drag makes it fall a
+// few cm short, which the belief sees). Never fails.
+[[nodiscard]] BallThrow reference_catch_throw();
+
+// The belief's ball model for the plant's ball (the same mass, radius, drag and gravity), so that the
+// controller predicts with the physics the plant integrates. Never fails.
+[[nodiscard]] belief::BallParams<double> belief_ball_params(const BallConfig& ball);
 
 }  // namespace retro::sim
