@@ -1,5 +1,7 @@
-// Robustness (label long: 20,000 solves): random targets, many unreachable or below the floor, NaN
-// targets, random start configurations inside and outside the joint limits, both Panda forms.
+// Robustness campaign (label long: 10^5 solves, issue #10): random targets (many unreachable or below the
+// floor, some NaN), random start configurations inside and outside the joint limits, random control
+// limits (box scale 0.1..1), random time steps (5..30 ms), two horizons (T = 5 and 20), both Panda forms.
+// Never NaN, always a status, always finite controls inside the (scaled) box.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -24,6 +26,8 @@ void robustness(Make make, int trials, unsigned seed) {
   auto p = make();
   auto s = std::make_unique<Solver<P, T>>();
   s->settings.max_iterations = 5;
+  std::uniform_real_distribution<double> box(0.1, 1.0);
+  std::uniform_real_distribution<double> step(0.005, 0.03);
   int statuses[8] = {};
   for (int k = 0; k < trials; ++k) {
     p->cost.target = Vec3<double>(tgt(g), tgt(g), tgt(g));
@@ -34,6 +38,12 @@ void robustness(Make make, int trials, unsigned seed) {
       q0(i) = lo - 0.5 + (hi - lo + 1.0) * unit(g);  // sometimes outside the limits
     }
     p->cost.w_joint_limit = (k % 2) ? 1.0 : 0.0;
+    p->dt = step(g);
+    if constexpr (P::NX == 14) {
+      p->torque_scale = box(g);
+    } else {
+      p->velocity_scale = box(g);
+    }
     StateOf<P> x0;
     if constexpr (P::NX == 14) {
       x0 = P::initial_state(q0, model::JointVec<double>::Zero());
@@ -63,11 +73,18 @@ void robustness(Make make, int trials, unsigned seed) {
     if (statuses[i]) std::printf("  %s: %d\n", to_string(static_cast<SolverStatus>(i)), statuses[i]);
 }
 
-TEST(DdpPanda, RobustToTenThousandRandomTargetsTorqueForm) {
-  robustness<Torque, 5>([] { return reference_torque_problem(); }, 10000, 1);
+// 30,000 + 10,000 + 40,000 + 20,000 = 10^5 solves (the T = 20 torque solves are the dear ones).
+TEST(DdpRobustness, TorqueFormT5) {
+  robustness<Torque, 5>([] { return reference_torque_problem(); }, 30000, 1);
 }
-TEST(DdpPanda, RobustToTenThousandRandomTargetsPaperForm) {
-  robustness<Paper, 5>([] { return reference_paper_problem(); }, 10000, 2);
+TEST(DdpRobustness, TorqueFormT20) {
+  robustness<Torque, 20>([] { return reference_torque_problem(); }, 10000, 3);
+}
+TEST(DdpRobustness, PaperFormT5) {
+  robustness<Paper, 5>([] { return reference_paper_problem(); }, 40000, 2);
+}
+TEST(DdpRobustness, PaperFormT20) {
+  robustness<Paper, 20>([] { return reference_paper_problem(); }, 20000, 4);
 }
 
 }  // namespace
