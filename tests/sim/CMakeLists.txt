@@ -6,3 +6,5 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_runner.cpp)
 endif()
 # The fault campaign on the plant (docs/faults.md): one injected fault per case, the reaction asserted.
 retro_add_test(sim_fault_test SOURCES test_fault_injection.cpp LIBS retro::sim_hal LABELS sim faults)
+target_compile_definitions(sim_fault_test PRIVATE
+  $<$<CONFIG:Release>:RETRO_PINNED_BUILD_RELEASE> $<$<CONFIG:Sanitize>:RETRO_PINNED_BUILD_SANITIZE>)

@@ -21,6 +21,7 @@
 #include "retro/model/panda.hpp"
 #include "retro/sim/fault_injection.hpp"
 #include "retro/sim/lockstep_runner.hpp"
+#include "retro_test/bit_hash.hpp"
 
 namespace {
 
@@ -33,19 +34,6 @@ constexpr int kT = 50;
 using Planner = control::DdpCatchPlanner<double, kT>;
 using Controller = control::CatchingController<Planner, model::ArmModel<double>, model::ArmData<double>>;
 
-// The default throw of `retro sim` (host_tools/src/common/catch_sim.cpp): released at 0.1 s from
-// (3, 0.1, 1.3) m, aimed without drag at (0.5, 0, 0.55) m in 0.9 s. Test input data.
-sim::BallThrow default_throw() {
-  sim::BallThrow t;
-  t.release_time_s = 0.1;
-  t.position_m = Eigen::Vector3d(3.0, 0.1, 1.3);
-  t.target_m = Eigen::Vector3d(0.5, 0.0, 0.55);
-  t.flight_time_s = 0.9;
-  const Eigen::Vector3d g(0, 0, -9.81);
-  t.velocity_mps = (t.target_m - t.position_m) / t.flight_time_s - 0.5 * g * t.flight_time_s;
-  return t;
-}
-
 // Records, per tick, what left the controller (finite?) and when the state changed; forwards to the task.
 class Probe final : public hal::PeriodicTask {
  public:
@@ -54,12 +42,16 @@ class Probe final : public hal::PeriodicTask {
   hal::TickOutcome tick(hal::Nanoseconds now) noexcept override {
     const hal::TickOutcome o = inner_.tick(now);
     if (task_.ticks() > 0 && !task_.last_output().value.allFinite()) non_finite_commands_++;
+    // The command stream: what went to the arm this tick (value and interface) and the state.
+    commands_.add(task_.last_output().value);
+    commands_.add(static_cast<int>(task_.last_output().state));
     if (c_.state() == ControllerState::safe_stop && safe_stop_s_ < 0) safe_stop_s_ = hal::to_seconds(now);
     last_s_ = hal::to_seconds(now);
     return o;
   }
   void on_abort() noexcept override { inner_.on_abort(); }
   int non_finite_commands_ = 0;
+  retro::test::BitHash commands_;
   double safe_stop_s_ = -1;
   double last_s_ = 0;
 
@@ -82,6 +74,7 @@ struct Outcome {
   std::uint64_t quick_stops = 0;
   int non_finite_commands = 0;
   double plan_start_s = -1;       // when executing began (the fault windows are placed after it)
+  std::uint64_t command_hash = 0; // BitHash of the command stream (every tick's value and state)
 };
 
 struct Campaign {
@@ -96,14 +89,9 @@ struct Campaign {
     planner->configure(ps);
     control::ControllerSettings<double> cs;
     belief::BallTrackerModel<double> tm;
-    const auto& ball = runner->config().plant.ball;
-    tm.ball.mass_kg = ball.mass_kg;
-    tm.ball.radius_m = ball.radius_m;
-    tm.ball.drag_coefficient = ball.drag_coefficient;
-    tm.ball.air_density_kg_m3 = ball.air_density_kgpm3;
-    tm.ball.gravity_m_s2 = ball.gravity_mps2;
+    tm.ball = sim::belief_ball_params(runner->config().plant.ball);
     EXPECT_TRUE(ctrl->configure(cs, control::InterceptSettings<double>{}, tm));
-    EXPECT_EQ(runner->reset(cs.q_home, default_throw(), 1), "");  // seed 1: `retro sim`'s default run
+    EXPECT_EQ(runner->reset(cs.q_home, sim::reference_catch_throw(), 1), "");  // seed 1: `retro sim`'s default run
     sim::FaultyArm arm_f(runner->arm(), w);
     sim::FaultyBallSensor cam_f(runner->ball_sensor(), runner->clock(), w);
     hal::ControllerTask<Controller> task(*ctrl, arm_f, cam_f, runner->clock());
@@ -124,6 +112,7 @@ struct Campaign {
     }
     r.safe_stop_s = probe.safe_stop_s_;
     r.non_finite_commands = probe.non_finite_commands_;
+    r.command_hash = probe.commands_.value();
     r.injections = arm_f.injections() + cam_f.injections() + overrun.injections();
     r.quick_stops = arm_f.quick_stops();
     if (rr.status == sim::RunStatus::task_safe_stopped) {
@@ -203,6 +192,27 @@ TEST_F(FaultCampaign, NoFaultCatches) {
   EXPECT_EQ(r.fault, FaultReason::none);
   EXPECT_FALSE(r.fault_logged);
   EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+// Determinism: the reference run (the default throw, seed 1, no fault) twice in one process gives the same
+// command stream bit for bit, and its hash is pinned per build flavour. The pin catches any numeric change
+// anywhere in the pipeline (model, DDP, belief, adjustment, controller, plant): when a change is meant,
+// re-pin with the value this test prints. Why two pins: GCC 12's -O2 SLP vectorizer with -mfma changes
+// the last bits of a DDP solve (docs/conventions.md), and the sanitizer build (-O1, and ASan suppresses
+// that vectorization even at -O2) computes the same as -O2 -fno-tree-slp-vectorize. Other build types
+// (Debug, RelWithDebInfo) are not pinned.
+TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
+  const Outcome a = campaign_->run(FaultWindow{});
+  const Outcome b = campaign_->run(FaultWindow{});
+  EXPECT_EQ(a.command_hash, b.command_hash);
+  std::printf("[determinism] reference run command hash 0x%016llx\n", static_cast<unsigned long long>(a.command_hash));
+#if defined(RETRO_PINNED_BUILD_RELEASE)
+  EXPECT_EQ(a.command_hash, 0xcbf558b7f9222823ull) << "Release pin";
+#elif defined(RETRO_PINNED_BUILD_SANITIZE)
+  EXPECT_EQ(a.command_hash, 0x8e7a6ab88672e5e8ull) << "Sanitize pin";
+#else
+  GTEST_SKIP() << "no pinned hash for this build type";
+#endif
 }
 
 TEST_F(FaultCampaign, JointNanStopsOnTheSameTick) {
