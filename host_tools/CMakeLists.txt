@@ -10,19 +10,27 @@ endif()
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
-file(GLOB RETRO_TOOL_SOURCES CONFIGURE_DEPENDS
-     "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp"
-     "${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cpp"
-     "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp")
-add_executable(retro ${RETRO_TOOL_SOURCES})
-target_include_directories(retro PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(retro PRIVATE retro::firmware_core retro::hal CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
+# The shared part (src/common: the catch run, traces, sweeps, timing harness, plots) is a library, so that
+# tests (the catch over CAN, the config fuzz replay) link the one compiled copy instead of compiling the
+# controller's heaviest translation unit again.
+file(GLOB RETRO_TOOL_COMMON_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp")
+add_library(retro_tools_common STATIC ${RETRO_TOOL_COMMON_SOURCES})
+add_library(retro::tools_common ALIAS retro_tools_common)
+target_include_directories(retro_tools_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(retro_tools_common PUBLIC retro::firmware_core retro::hal nlohmann_json::nlohmann_json yaml-cpp)
 # Optional areas link in when they exist (each area's helper adds its target here).
 foreach(opt sim_hal hal_linux sim_drives)  # sim_drives: `retro sim --over-can`
   if(TARGET ${opt})
-    target_link_libraries(retro PRIVATE ${opt})
+    target_link_libraries(retro_tools_common PUBLIC ${opt})
   endif()
 endforeach()
+retro_target_warnings(retro_tools_common)
+
+file(GLOB RETRO_TOOL_SOURCES CONFIGURE_DEPENDS
+     "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp"
+     "${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cpp")
+add_executable(retro ${RETRO_TOOL_SOURCES})
+target_link_libraries(retro PRIVATE retro_tools_common CLI11::CLI11)
 # `retro tune` searches with NLopt (Debian: libnlopt-dev); without it the command says so and exits 2.
 find_package(NLopt CONFIG QUIET)
 if(TARGET NLopt::nlopt)

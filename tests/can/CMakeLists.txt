@@ -39,14 +39,8 @@ if(TARGET retro)
 endif()
 # The full simulated catch over CAN (issue #9): the catching controller of `retro sim` through the master,
 # the in-memory bus and seven simulated drives on the plant, against the direct run (CSP and CST). It
-# compiles the tool's catch code (host_tools/src/common) itself; label long: CVODE runs, Release only.
-find_package(yaml-cpp QUIET)
-if(TARGET sim_hal AND TARGET yaml-cpp AND EXISTS "${PROJECT_SOURCE_DIR}/host_tools/src/common/catch_sim.cpp")
-  retro_add_test(test_catch_over_can
-                 SOURCES test_catch_over_can.cpp "${PROJECT_SOURCE_DIR}/host_tools/src/common/catch_sim.cpp"
-                         "${PROJECT_SOURCE_DIR}/host_tools/src/common/trace_csv.cpp"
-                 LIBS retro::sim_drives yaml-cpp LABELS can long)
-  if(TARGET test_catch_over_can)
-    target_include_directories(test_catch_over_can PRIVATE "${PROJECT_SOURCE_DIR}/host_tools/include")
-  endif()
+# links the tool's catch code (retro_tools_common); label long: CVODE runs, Release only.
+if(TARGET retro_tools_common AND TARGET sim_drives)
+  retro_add_test(test_catch_over_can SOURCES test_catch_over_can.cpp LIBS retro_tools_common retro::sim_drives
+                 LABELS can long)
 endif()

@@ -119,16 +119,8 @@ endif()
 if(TARGET sim_hal)
   retro_fuzz_replay(fuzz_scenario LIBS retro::sim_hal)
 endif()
-if(TARGET retro AND TARGET sim_hal)
-  # parse_catch_config lives in the retro tool's catch_sim.cpp (an executable's source, not a library).
-  find_package(yaml-cpp REQUIRED)
-  set(catch_libs retro::sim_hal yaml-cpp)
-  foreach(opt hal_linux sim_drives)  # as the retro tool links them when they exist
-    if(TARGET ${opt})
-      list(APPEND catch_libs ${opt})
-    endif()
-  endforeach()
-  retro_fuzz_replay(fuzz_catch_config SOURCES "${PROJECT_SOURCE_DIR}/host_tools/src/common/catch_sim.cpp"
-                    "${PROJECT_SOURCE_DIR}/host_tools/src/common/trace_csv.cpp" LIBS ${catch_libs})
-  target_include_directories(fuzz_catch_config_replay PRIVATE "${PROJECT_SOURCE_DIR}/host_tools/include")
+if(TARGET retro_tools_common AND TARGET sim_hal)
+  # parse_catch_config is in the retro tool's shared library (host_tools/src/common/catch_sim.cpp).
+  retro_fuzz_replay(fuzz_catch_config LIBS retro_tools_common)
 endif()
+
