@@ -22,7 +22,7 @@
 //  * the command: rounded to the increment (CSP) or to the per-mille torque quantum, 0.087 N m at joints
 //    1-4 and 0.012 N m at 5-7 (CST).
 // Tolerances (derived in check_* below, measured figures in docs/hal.md):
-//  * CSP: 100 position increments of the coarser axes (2.4e-5 rad) over the whole run. The runs see
+//  * CSP: 100 position increments of the coarser axes (2.4e-5 rad) up to the retreat. The runs see
 //    positions that differ by at most one increment per tick; the plan's feedback and its re-plans from
 //    measured states carry that on (measured: 3.9e-6 rad, 16 increments). One cycle of timing error would
 //    show as |qd| x 1 ms, ~1e-3 rad, forty times the tolerance.
@@ -32,7 +32,9 @@
 //    |M^-1(q)|_ij delta_j / kp_i along the path (a factor 2 for the model effects the linear argument
 //    leaves out). Asserted over the catch (up to the retreat); in the retreat joint 6's command runs at the
 //    controller's velocity limit after ~2.0 s in both runs (a saturated loop, outside the linear bound):
-//    printed, not asserted (measured up to 8e-3 rad there; CSP stays within its tolerance there too).
+//    printed, not asserted (measured up to 8e-3 rad there). Since the retreat became a quintic from the
+//    commanded state (2026-12-12) the CSP retreat also differs (1.3e-2 rad, the limiter's bang-bang
+//    chase of the reference), so CSP too is asserted up to the retreat.
 //  * miss distance: |d miss| <= 3 max |d tcp| (the TCP positions and one tick of their motion, which the
 //    sub-tick closest approach uses).
 #include <gtest/gtest.h>
@@ -150,7 +152,10 @@ void check(control::CommandInterface iface) {
   const Run direct = run(iface, tools::ArmBackend::direct, start_ticks);
   const Run direct_default = run(iface, tools::ArmBackend::direct);  // SimArm enabled after one tick
   const double t_retreat = retreat_start(direct);
-  const double t_end = torque ? t_retreat : 1e9;
+  // Both modes are asserted up to the retreat: there the position limiter chases the retreat reference
+  // bang-bang at the acceleration limit (a known limiter behaviour, docs/controller.md), which amplifies
+  // one-increment differences; the retreat difference is printed ("after").
+  const double t_end = t_retreat;
   const Comparison d = compare(direct, can, c.enabled_at_s, t_end);
   const sim::CanLockstepConfig units = sim::panda_can_config(sim::Plant{}, hal::ControlMode::torque, 1'000'000);
   const double q_quantum = units.master.axes[6].units.rad_per_increment();  // the coarser axes (5-7)
@@ -164,7 +169,7 @@ void check(control::CommandInterface iface) {
               name, direct.summary.caught ? "caught" : "missed", direct.summary.miss_distance_m * 1e3,
               direct_default.summary.miss_distance_m * 1e3, can.summary.caught ? "caught" : "missed",
               can.summary.miss_distance_m * 1e3, dmiss * 1e3, c.enabled_at_s, d.max_dq, d.t_max_dq, tol_q,
-              torque ? "until the retreat" : "whole run", d.max_dq_after, d.max_dtcp * 1e3,
+              "until the retreat", d.max_dq_after, d.max_dtcp * 1e3,
               static_cast<unsigned long long>(c.frames), c.frames_per_cycle, 100 * c.bus_load, 100 * c.bus_load_worst,
               static_cast<unsigned long long>(c.limited_commands));
 

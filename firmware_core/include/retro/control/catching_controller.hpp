@@ -540,10 +540,21 @@ class CatchingController {
       if (by_accel > duration) duration = by_accel;
       if (by_jerk > duration) duration = by_jerk;
     }
-    const S D = is_finite(duration) ? duration : settings_.retreat_duration_s;
+    S D = is_finite(duration) ? duration : settings_.retreat_duration_s;
+    // The start velocity and acceleration can still push the quintic over a limit: check it on 32
+    // samples and stretch by 20 % until it is inside (at most 12 times, i.e. x8.9), so that the limiter
+    // passes the reference through instead of chasing it (bang-bang hunting at the acceleration limit).
+    set_retreat_coefficients(D);
+    for (int k = 0; k < 12 && !retreat_within_limits(D); ++k) {
+      D *= S(1.2);
+      set_retreat_coefficients(D);
+    }
     retreat_duration_s_ = D;
-    // q(f) = c0 + c1 f + ... + c5 f^5 on f = (t - t0) / D with q(0) = q0, q'(0) = v0 D, q''(0) = a0 D^2,
-    // q(1) = q_home, q'(1) = q''(1) = 0.
+  }
+
+  // q(f) = c0 + c1 f + ... + c5 f^5 on f = (t - t0) / D with q(0) = q0, q'(0) = v0 D, q''(0) = a0 D^2,
+  // q(1) = q_home, q'(1) = q''(1) = 0 (q0, v0, a0: the commanded state).
+  void set_retreat_coefficients(S D) noexcept {
     const JV h = settings_.q_home - cmd_.q;
     const JV v = cmd_.qd * D;
     const JV a = cmd_.qdd * (D * D);
@@ -553,6 +564,24 @@ class CatchingController {
     retreat_c_[3] = S(10) * h - S(6) * v - S(1.5) * a;
     retreat_c_[4] = S(-15) * h + S(8) * v + S(1.5) * a;
     retreat_c_[5] = S(6) * h - S(3) * v - S(0.5) * a;
+  }
+
+  // Speed within 95 % of qd_max, acceleration and jerk within the limits, on f = 1/32 .. 1.
+  [[nodiscard]] bool retreat_within_limits(S D) const noexcept {
+    const auto& c = retreat_c_;
+    const auto& lim = settings_.limits;
+    for (int k = 1; k <= 32; ++k) {
+      const S f = S(k) / S(32);
+      const JV v = (c[1] + f * (S(2) * c[2] + f * (S(3) * c[3] + f * (S(4) * c[4] + f * (S(5) * c[5]))))) / D;
+      const JV a = (S(2) * c[2] + f * (S(6) * c[3] + f * (S(12) * c[4] + f * (S(20) * c[5])))) / (D * D);
+      const JV j = (S(6) * c[3] + f * (S(24) * c[4] + f * (S(60) * c[5]))) / (D * D * D);
+      for (int i = 0; i < 7; ++i) {
+        if (std::abs(v(i)) > S(0.95) * lim.qd_max(i) || std::abs(a(i)) > lim.qdd_max(i) ||
+            std::abs(j(i)) > lim.jerk_max(i))
+          return false;
+      }
+    }
+    return true;
   }
 
   // Limit the request, run the inner law, write the output.
