@@ -7,7 +7,7 @@
 find_package(nlohmann_json 3.10 QUIET)
 if(TARGET retro AND TARGET sim_hal AND TARGET nlohmann_json::nlohmann_json)
   retro_add_test(test_timing_harness SOURCES test_timing_harness.cpp
-                 LIBS nlohmann_json::nlohmann_json LABELS timing tools long)
+                 LIBS nlohmann_json::nlohmann_json LABELS timing tools long RESOURCE_LOCK realtime_cpu)
 endif()
 if(TARGET test_timing_harness)
   target_compile_definitions(test_timing_harness PRIVATE RETRO_BIN="$<TARGET_FILE:retro>")
