@@ -10,19 +10,19 @@ set(FLOAT_TOLERANCE 1e-4)
 # The sections added for issue #11: the Panda DDP (reference problem 1), the DDP-to-RETRO adapter on its
 # plan, and the catching controller.
 set(ISSUE11_KEYS "ddp_panda.,panda_adjust.,controller.")
-# The catching controller, double image: its catch problem differentiates the TCP Jacobian by central
-# differences with h = 1e-6 (control/catch_problem.hpp: d(J(q) qd)/dq), which turns a last-bit
-# difference of the Jacobian (1e-16: newlib's and glibc's sin/cos differ in the last bit at some joint
-# angles) into 1e-10 in the terminal gradient and Hessian, and the time-sliced DDP (18 iterations, not
-# converged when the plan starts) carries that on into the plan and the commands: measured 4.2e-8.
-# So controller.* values are checked to 1e-6 (its states, statuses and counts exactly); every other key,
-# the Panda DDP and the adapter included, to DOUBLE_TOLERANCE. docs/embedded.md, "Why not bit-exact".
-set(DOUBLE_CONTROLLER_TOLERANCE 1e-6)
+# The catching controller, double image: the plan starts after 9 planning ticks of a time-sliced DDP
+# (18 iterations, not converged), whose line-search and regularisation chain amplifies the last-bit
+# differences of newlib's and glibc's sin/cos (1e-16 in the TCP Jacobian) into the plan and the commands:
+# measured 8.15e-10 (controller.plan_u0[1], 2026-12-12, after the catch problem's terminal derivative
+# became closed-form; with its former 1e-6 central difference it was 4.2e-8). So controller.* values are
+# checked to 1e-8 (its states, statuses and counts exactly); every other key, the Panda DDP and the
+# adapter included, to DOUBLE_TOLERANCE. docs/embedded.md, "Why not bit-exact".
+set(DOUBLE_CONTROLLER_TOLERANCE 1e-8)
 # The float image's issue-11 sections are not compared value by value: in single precision the Panda DDP
 # takes another path (52 iterations on the image, 54 on the host float run, 69 in double; the adapter
-# reports ddp_regularised in float, ok in double), and the catch problem's 1e-6 difference step is 8
-# float ulps of a joint angle near 1 rad, so the float plan is decided by rounding (plan values differ
-# by O(1) between the image and the host's float run). What must agree exactly with the host's float run
+# reports ddp_regularised in float, ok in double), and the unconverged time-sliced catch plan amplifies
+# float rounding (plan values differed by O(1) between the image and the host's float run, measured with
+# the former finite-difference derivative; not re-measured). What must agree exactly with the host's float run
 # is the behaviour: these status, state and count keys.
 set(FLOAT_ISSUE11_EXACT_KEYS "ddp_panda.gravity_status,ddp_panda.valid,ddp_panda.status,panda_adjust.adapter_status,panda_adjust.coupling_status,panda_adjust.prepare_status,panda_adjust.sensitivity_status,controller.configure,controller.state,controller.final_state,controller.fault,controller.stats_,controller.has_intercept,controller.solver_status,controller.adjust_status,controller.plan_valid")
 set(QEMU_TIMEOUT_S 60)
