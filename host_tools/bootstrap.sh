@@ -64,7 +64,9 @@ case "${1:-}" in
     install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
     mkdir -p build
     log "Release build"
-    configure build/release Release -DRETRO_BENCH_NATIVE=OFF
+    # Benchmarks are run by hand (docs/performance.md) and never by ctest; building them was 190 s of CPU
+    # (bench_ddp alone 114 s, the last job of the build); a tree configured without this flag builds them.
+    configure build/release Release -DRETRO_BENCH_NATIVE=OFF -DRETRO_BUILD_BENCHMARKS=OFF
     timed build cmake --build build/release -j "$jobs"
     log "Release test suite"
     timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
