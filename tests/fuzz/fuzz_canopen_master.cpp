@@ -30,6 +30,7 @@
 #include <optional>
 #include <vector>
 
+#include "../can/can_test_rig.hpp"
 #include "fuzz_frames.hpp"
 #include "fuzz_support.hpp"
 #include "retro/hal/linux/canopen_master.hpp"
@@ -46,23 +47,9 @@ using retro::fuzz::Reader;
 
 constexpr Nanoseconds kPeriod = 1'000'000;
 
-AxisConfig fuzz_axis(int i) {
-  AxisConfig a{};
-  a.node = static_cast<std::uint8_t>(i + 1);
-  a.units.increments_per_motor_rev = 524288.0;
-  a.units.gear_ratio = i < 4 ? 100.0 : 50.0;
-  a.units.rated_torque_Nm = i < 4 ? 0.87 : 0.24;
-  a.position = {-2.8, 2.8, 2.5, 15.0, 5000.0};
-  a.velocity = {-2.5, 2.5, 15.0, 5000.0, 0.0};
-  a.torque = {i < 4 ? -87.0 : -12.0, i < 4 ? 87.0 : 12.0, 1000.0, 0.0, 0.0};
-  return a;
-}
-CanopenMasterConfig fuzz_config(bool fd) {
-  CanopenMasterConfig c{};
-  for (int i = 0; i < kArmJoints; ++i) c.axes[static_cast<std::size_t>(i)] = fuzz_axis(i);
-  c.fd = fd;
-  return c;
-}
+// The axes, master configuration and drive configurations of the CAN tests (tests/can/can_test_rig.hpp),
+// so that the fuzzed master is the one the tests check.
+CanopenMasterConfig fuzz_config(bool fd) { return retro::test::test_master_config(fd); }
 
 // The master's transport: forwards to a memory bus while a snapshot boots, else serves the fuzzed
 // frames and checks everything the master sends.
@@ -138,11 +125,7 @@ Snapshot make_snapshot(bool fd) {
   FuzzBus& fb = fuzz_bus();
   static sim::MemoryCanBus mem[2];
   sim::MemoryCanBus& bus = mem[fd ? 1 : 0];
-  std::array<sim::SimDriveConfig, kArmJoints> dc{};
-  for (int i = 0; i < kArmJoints; ++i) {
-    dc[static_cast<std::size_t>(i)].node = static_cast<std::uint8_t>(i + 1);
-    dc[static_cast<std::size_t>(i)].units = fuzz_axis(i).units;
-  }
+  const std::array<sim::SimDriveConfig, kArmJoints> dc = retro::test::test_drive_configs();
   sim::SimDriveSet drives(bus.endpoint(1), dc);
   fb.forward = &bus.endpoint(0);
   s.master.emplace(fb, fuzz_config(fd));
@@ -387,11 +370,7 @@ std::vector<std::uint8_t> record_story(bool fd, Story story) {
   rec.push_back(fd ? 1 : 0);  // fresh start
   FuzzBus& fb = fuzz_bus();
   sim::MemoryCanBus bus;
-  std::array<sim::SimDriveConfig, kArmJoints> dc{};
-  for (int i = 0; i < kArmJoints; ++i) {
-    dc[static_cast<std::size_t>(i)].node = static_cast<std::uint8_t>(i + 1);
-    dc[static_cast<std::size_t>(i)].units = fuzz_axis(i).units;
-  }
+  const std::array<sim::SimDriveConfig, kArmJoints> dc = retro::test::test_drive_configs();
   sim::SimDriveSet drives(bus.endpoint(1), dc);
   fb.forward = &bus.endpoint(0);
   fb.record = &rec;
