@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <limits>
 #include <memory>
 #include <random>
 
 #include "retro/ddp/box_qp.hpp"
+#include "retro/ddp/kernels.hpp"
 #include "retro/ddp/lq_problem.hpp"
 #include "retro/ddp/solver.hpp"
 #include "retro_test/allocation_counter.hpp"
@@ -355,6 +357,159 @@ TEST(DdpLq, ShiftDropsTheFirstStages) {
   EXPECT_EQ(s->u_bar[0](0), 3.0);
   EXPECT_EQ(s->u_bar[kT - 4](1), double(kT - 1));
   EXPECT_EQ(s->u_bar[kT - 1](0), double(kT - 1));
+}
+
+// ---- the backward pass's kernels (kernels.hpp) against Eigen, at the sizes the solver uses and at
+// sizes that take the fallback (M below the packet size) or odd tails -------------------------------
+template <typename S, int M, int KD, int N>
+void check_gemm(std::mt19937& g, double tol) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Mat<S, M, KD> X;
+  Mat<S, KD, N> Y;
+  Mat<S, M, N> C0;
+  for (int j = 0; j < KD; ++j)
+    for (int i = 0; i < M; ++i) X(i, j) = S(n(g));
+  for (int j = 0; j < N; ++j)
+    for (int i = 0; i < KD; ++i) Y(i, j) = S(n(g));
+  for (int j = 0; j < N; ++j)
+    for (int i = 0; i < M; ++i) C0(i, j) = S(n(g));
+  const Mat<S, M, N> ref_set = (X.template cast<double>() * Y.template cast<double>()).template cast<S>();
+  const Mat<S, M, N> ref_add = (C0.template cast<double>() + X.template cast<double>() * Y.template cast<double>()).template cast<S>();
+  Mat<S, M, N> C;
+  C.setConstant(S(7));
+  kernels::gemm(X, Y, nullptr, C);
+  EXPECT_LT(double((C - ref_set).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << "x" << N << " set";
+  kernels::gemm(X, Y, &C0, C);
+  EXPECT_LT(double((C - ref_add).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << "x" << N << " from C0";
+  C = C0;
+  kernels::gemm_acc(X, Y, C);  // C0 aliasing C
+  EXPECT_LT(double((C - ref_add).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << "x" << N << " in place";
+}
+
+TEST(DdpKernels, GemmMatchesEigenAtEverySize) {
+  std::mt19937 g(11);
+  check_gemm<double, 14, 14, 14>(g, 1e-12);
+  check_gemm<double, 14, 14, 7>(g, 1e-12);
+  check_gemm<double, 14, 7, 14>(g, 1e-12);
+  check_gemm<double, 14, 7, 7>(g, 1e-12);
+  check_gemm<double, 7, 14, 7>(g, 1e-12);
+  check_gemm<double, 7, 14, 14>(g, 1e-12);
+  check_gemm<double, 13, 13, 13>(g, 1e-12);
+  check_gemm<double, 13, 13, 7>(g, 1e-12);
+  check_gemm<double, 20, 20, 20>(g, 1e-12);
+  check_gemm<double, 4, 4, 4>(g, 1e-12);
+  check_gemm<double, 5, 7, 3>(g, 1e-12);
+  check_gemm<double, 2, 3, 5>(g, 1e-12);
+  check_gemm<double, 1, 4, 1>(g, 1e-12);
+  check_gemm<float, 14, 14, 14>(g, 1e-4f);
+  check_gemm<float, 7, 14, 7>(g, 1e-4f);
+  check_gemm<float, 9, 3, 17>(g, 1e-4f);
+}
+
+TEST(DdpKernels, CholeskyInverseAndSolves) {
+  std::mt19937 g(12);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Mat<double, 7, 7> M;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 7; ++i) M(i, j) = n(g);
+  const Mat<double, 7, 7> H = M * M.transpose() + Mat<double, 7, 7>::Identity();
+  Vec<double, 7> gv;
+  for (int i = 0; i < 7; ++i) gv(i) = n(g);
+  Mat<double, 7, 7> L = H;
+  ASSERT_TRUE((kernels::cholesky_in_place<double, 7>(L)));
+  const Mat<double, 7, 7> Ll = L.triangularView<Eigen::Lower>();
+  EXPECT_LT((Ll * Ll.transpose() - H).cwiseAbs().maxCoeff(), 1e-12);
+  Mat<double, 7, 7> Linv;
+  kernels::lower_triangular_inverse<double, 7>(L, Linv);
+  EXPECT_LT((Linv * Ll - Mat<double, 7, 7>::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(Linv.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().cwiseAbs().maxCoeff(), 0.0);
+  Vec<double, 7> x;
+  kernels::inverse_solve_negated<double, 7>(Linv, gv, x);
+  EXPECT_LT((H * x + gv).cwiseAbs().maxCoeff(), 1e-11);
+  kernels::llt_solve_negated<double, 7>(L, gv, x);
+  EXPECT_LT((H * x + gv).cwiseAbs().maxCoeff(), 1e-11);
+  Mat<double, 14, 7> Z, X;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 14; ++i) Z(i, j) = n(g);
+  kernels::llt_solve_right_negated<double, 14, 7>(L, Z, X);
+  EXPECT_LT((X * H + Z).cwiseAbs().maxCoeff(), 1e-11);
+  // Not positive definite, NaN in the lower triangle: rejected.
+  Mat<double, 7, 7> bad = H;
+  bad(3, 3) = -1.0;
+  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+  bad = H;
+  bad(5, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+  bad = H;
+  bad(6, 0) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+}
+
+// At the solver's own sizes (nx 14, nu 7: the packet kernels with the overlapping last packet), one
+// backward pass on a random LQ equals the closed-form Riccati recursion; and a box that is not active
+// gives bit for bit the step, gains and value function of the unbounded problem (the box QP is skipped
+// when the unconstrained step is inside the box).
+TEST(DdpLq, SolverSizesMatchRiccatiAndAnInactiveBoxChangesNoBit) {
+  constexpr int NX = 14, NU = 7, N = 20;
+  using Big = LqProblem<double, NX, NU, N>;
+  std::mt19937 g(21);
+  auto p = std::make_unique<Big>();
+  for (int t = 0; t <= N; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    const MatrixXd L = random_matrix(g, NX, NX);
+    p->Q[i] = L * L.transpose() * 0.1;
+    if (t == N) break;
+    p->A[i] = MatrixXd::Identity(NX, NX) + 0.1 * random_matrix(g, NX, NX);
+    p->B[i] = random_matrix(g, NX, NU);
+    p->c[i] = 0.1 * random_matrix(g, NX, 1);
+    const MatrixXd M = random_matrix(g, NU, NU);
+    p->R[i] = M * M.transpose() + MatrixXd::Identity(NU, NU);
+    p->S_ux[i] = 0.05 * random_matrix(g, NU, NX);
+    p->q[i] = 0.1 * random_matrix(g, NX, 1);
+    p->r[i] = 0.1 * random_matrix(g, NU, 1);
+  }
+  auto a = std::make_unique<Solver<Big, N>>();
+  a->settings = exact_settings();
+  const Vec<double, NX> x0 = Vec<double, NX>::LinSpaced(-1.0, 1.0);
+  cold_start(a->solution, Vec<double, NU>::Zero());
+  ASSERT_EQ(a->solve(*p, x0), SolverStatus::converged);
+  EXPECT_EQ(a->solution.iterations, 1);
+  // Riccati (dynamic sizes, LDLT), the same recursion as riccati() above.
+  MatrixXd P = p->Q[N];
+  for (int t = N - 1; t >= 0; --t) {
+    const auto i = static_cast<std::size_t>(t);
+    const MatrixXd A = p->A[i], B = p->B[i];
+    const MatrixXd H = MatrixXd(p->R[i]) + B.transpose() * P * B;
+    const MatrixXd G = MatrixXd(p->S_ux[i]) + B.transpose() * P * A;
+    const MatrixXd K = -H.ldlt().solve(G);
+    P = MatrixXd(p->Q[i]) + A.transpose() * P * A - G.transpose() * H.ldlt().solve(G);
+    P = 0.5 * (P + P.transpose()).eval();
+    EXPECT_LT((MatrixXd(a->solution.K[i]) - K).cwiseAbs().maxCoeff(), 1e-10) << "K at t=" << t;
+    EXPECT_LT((MatrixXd(a->solution.V_xx[i]) - P).cwiseAbs().maxCoeff(), 1e-10 * (1.0 + P.norm())) << t;
+  }
+  // The same problem with a box far from every control: identical bits.
+  auto boxed = std::make_unique<Big>(*p);
+  for (auto& l : boxed->u_lower) l.setConstant(-1e6);
+  for (auto& h : boxed->u_upper) h.setConstant(1e6);
+  auto b = std::make_unique<Solver<Big, N>>();
+  b->settings = exact_settings();
+  cold_start(b->solution, Vec<double, NU>::Zero());
+  ASSERT_EQ(b->solve(*boxed, x0), SolverStatus::converged);
+  EXPECT_EQ(b->solution.iterations, a->solution.iterations);
+  retro::test::BitHash ha, hb;
+  for (int t = 0; t < N; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    EXPECT_EQ(b->solution.clamped[i], 0u);
+    ha.add(a->solution.u_bar[i]);
+    ha.add(a->solution.k[i]);
+    ha.add(a->solution.K[i]);
+    ha.add(a->solution.V_xx[i]);
+    hb.add(b->solution.u_bar[i]);
+    hb.add(b->solution.k[i]);
+    hb.add(b->solution.K[i]);
+    hb.add(b->solution.V_xx[i]);
+  }
+  EXPECT_EQ(ha.value(), hb.value());
 }
 
 }  // namespace

@@ -44,6 +44,120 @@ using Paper = PandaPaperProblem<double>;
 // only ever adds time, so the minimum is the estimate the summary uses.
 double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
 
+// ---- the solver's backward pass before the kernels of kernels.hpp (commit 32c83a1), kept verbatim as
+// the same-run baseline of BM_P3_SolverBackwardPass and BM_P1_Phase<., backward>; its per-stage scratch
+// (then in the Workspace) is a local struct. Not used by the solver.
+namespace legacy {
+inline constexpr std::size_t idx(int t) noexcept { return static_cast<std::size_t>(t); }
+template <typename P>
+struct Scratch {
+  using S = typename P::Scalar;
+  static constexpr int NX = P::NX;
+  static constexpr int NU = P::NU;
+  Vec<S, NX> Q_x = Vec<S, NX>::Zero();
+  Vec<S, NU> Q_u = Vec<S, NU>::Zero();
+  Mat<S, NX, NX> Q_xx = Mat<S, NX, NX>::Zero();
+  Mat<S, NU, NX> Q_ux = Mat<S, NU, NX>::Zero();
+  Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();
+  Mat<S, NX, NX> fxT_Vxx = Mat<S, NX, NX>::Zero();
+  Mat<S, NU, NX> fuT_Vxx = Mat<S, NU, NX>::Zero();
+  Mat<S, NX, NU> KT_Quu = Mat<S, NX, NU>::Zero();
+  Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();
+  Mat<S, NU, NX> H_ux = Mat<S, NU, NX>::Zero();
+  Mat<S, NU, NU> H_uu = Mat<S, NU, NU>::Zero();
+};
+template <Problem P, int T>
+bool backward_pass(const P& problem, const Settings<typename P::Scalar>& settings, Workspace<P, T>& w,
+                   Solution<P, T>& sol, Scratch<P>& x) noexcept {
+  using S = typename P::Scalar;
+  constexpr int NU = P::NU;
+  sol.V_x[idx(T)] = w.l_x[idx(T)];
+  sol.V_xx[idx(T)] = w.l_xx[idx(T)];
+  w.d1 = S(0);
+  w.d2 = S(0);
+  S grad_sum = S(0);
+  for (int t = T - 1; t >= 0; --t) {
+    const auto i = idx(t);
+    const auto& fx = sol.f_x[i];
+    const auto& fu = sol.f_u[i];
+    const auto& Vx1 = sol.V_x[i + 1];
+    const auto& Vxx1 = sol.V_xx[i + 1];
+    x.fxT_Vxx.noalias() = fx.transpose() * Vxx1;
+    x.fuT_Vxx.noalias() = fu.transpose() * Vxx1;
+    x.Q_x = w.l_x[i];
+    x.Q_x.noalias() += fx.transpose() * Vx1;
+    x.Q_u = w.l_u[i];
+    x.Q_u.noalias() += fu.transpose() * Vx1;
+    x.Q_xx = w.l_xx[i];
+    x.Q_xx.noalias() += x.fxT_Vxx * fx;
+    x.Q_ux = w.l_ux[i];
+    x.Q_ux.noalias() += x.fuT_Vxx * fx;
+    auto& Quu = sol.Q_uu[i];
+    Quu = w.l_uu[i];
+    Quu.noalias() += x.fuT_Vxx * fu;
+    if constexpr (HasDynamicsHessian<P>) {
+      if (settings.mode == SolverMode::full_ddp) {
+        x.H_xx.setZero();
+        x.H_ux.setZero();
+        x.H_uu.setZero();
+        problem.dynamics_hessian(w.data, sol.x_bar[i], sol.u_bar[i], t, Vx1, x.H_xx, x.H_ux, x.H_uu);
+        x.Q_xx += x.H_xx;
+        x.Q_ux += x.H_ux;
+        Quu += x.H_uu;
+      }
+    }
+    if (!all_finite(x.Q_u) || !all_finite(Quu) || !all_finite(x.Q_ux)) return false;
+    x.Q_uu_reg = Quu;
+    x.Q_uu_reg.diagonal().array() += w.regularisation;
+    auto& k = sol.k[i];
+    auto& K = sol.K[i];
+    if (w.bounded) {
+      const Vec<S, NU> lo = w.u_lower[i] - sol.u_bar[i];
+      const Vec<S, NU> hi = w.u_upper[i] - sol.u_bar[i];
+      box_qp<S, NU>(x.Q_uu_reg, x.Q_u, lo, hi, k, settings.box_qp_max_iterations, w.qp);
+      if (w.qp.status == BoxQpStatus::not_positive_definite) return false;
+      k = w.qp.x;
+      sol.clamped[i] = w.qp.clamped;
+      Mat<S, NU, P::NX> rhs = x.Q_ux;
+      for (int r = 0; r < NU; ++r)
+        if ((w.qp.clamped >> r) & 1u) rhs.row(r).setZero();
+      K.noalias() = -w.qp.factor.solve(rhs);
+    } else {
+      if (!retro::ddp::detail::masked_factorise<S, NU>(x.Q_uu_reg, 0u, w.qp)) return false;
+      k.noalias() = -w.qp.factor.solve(x.Q_u);
+      K.noalias() = -w.qp.factor.solve(x.Q_ux);
+      sol.clamped[i] = 0u;
+    }
+    // Value function (the unregularised Q_uu, as Tassa et al.): exact for clamped gains too.
+    const Vec<S, NU> Quu_k = Quu * k;
+    w.d1 += k.dot(x.Q_u);
+    w.d2 += k.dot(Quu_k);
+    auto& Vx = sol.V_x[i];
+    auto& Vxx = sol.V_xx[i];
+    Vx = x.Q_x;
+    Vx.noalias() += K.transpose() * (Quu_k + x.Q_u);
+    Vx.noalias() += x.Q_ux.transpose() * k;
+    x.KT_Quu.noalias() = K.transpose() * Quu;
+    Vxx = x.Q_xx;
+    Vxx.noalias() += x.KT_Quu * K;
+    Vxx.noalias() += K.transpose() * x.Q_ux;
+    Vxx.noalias() += x.Q_ux.transpose() * K;
+    Vxx = S(0.5) * (Vxx + Vxx.transpose()).eval();
+    S gmax = S(0);
+    for (int r = 0; r < NU; ++r) {
+      const S g = std::abs(k(r)) / (std::abs(sol.u_bar[i](r)) + S(1));
+      gmax = g > gmax ? g : gmax;
+    }
+    grad_sum += gmax;
+  }
+  sol.gradient_norm = grad_sum / S(T);
+  sol.expected_reduction = std::abs(w.d1 + S(0.5) * w.d2);
+  sol.regularisation = w.regularisation;
+  return all_finite(sol.V_xx[0]) && all_finite(sol.V_x[0]);
+}
+
+}  // namespace legacy
+
 // ---- reference problem 1 ------------------------------------------------------------------------------
 // Box: the shipped torque box |tau| <= tau_max (box-DDP), or none (exactly the reference problem).
 enum class Box { none, torque };
@@ -113,7 +227,7 @@ void BM_P1_Resolve(benchmark::State& state) {
   state.counters["converged"] = double(converged) / double(std::max(1L, k));
 }
 
-enum class Phase { derivatives, backward, forward };
+enum class Phase { derivatives, backward, forward, backward_legacy };
 template <int T, Phase kPhase>
 void BM_P1_Phase(benchmark::State& state) {
   auto p = reference_problem(Box::none);
@@ -122,9 +236,12 @@ void BM_P1_Phase(benchmark::State& state) {
   cold_start(s->solution, p->cost.u_ref);
   (void)begin(*p, s->settings, s->workspace, s->solution, x0);  // nominal = the cold rollout
   (void)backward_pass(*p, s->settings, s->workspace, s->solution);
+  auto scratch = std::make_unique<legacy::Scratch<Torque>>();
   for (auto _ : state) {
     if constexpr (kPhase == Phase::derivatives) compute_derivatives(*p, s->workspace, s->solution);
     if constexpr (kPhase == Phase::backward) benchmark::DoNotOptimize(backward_pass(*p, s->settings, s->workspace, s->solution));
+    if constexpr (kPhase == Phase::backward_legacy)
+      benchmark::DoNotOptimize(legacy::backward_pass(*p, s->settings, s->workspace, s->solution, *scratch));
     if constexpr (kPhase == Phase::forward) benchmark::DoNotOptimize(forward_pass(*p, s->workspace, s->solution, 1.0));
     benchmark::ClobberMemory();
   }
@@ -160,9 +277,11 @@ BENCHMARK_TEMPLATE(BM_P1_Resolve, 200, false)->Unit(benchmark::kMillisecond)->Co
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward_legacy)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward_legacy)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Ipopt, 50)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", min_of)->Iterations(1);
 
 // ---- paper form (not a reference problem): p* = (0.6, 0, 0.5), dt 0.01, velocity box ----------------
@@ -248,6 +367,38 @@ void BM_P3_SolverBackwardPass(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
   if (!ok) state.SkipWithError("backward pass failed");
+}
+
+// The same, with the solver's previous backward pass (legacy::, the same-run baseline). Counters: the
+// largest relative difference of V_xx[0] and of the gains K against the current backward pass.
+template <int NX>
+void BM_P3_LegacyBackwardPass(benchmark::State& state) {
+  auto p = random_lq<NX>();
+  auto s = std::make_unique<Solver<Lq<NX>, kN>>();
+  auto scratch = std::make_unique<legacy::Scratch<Lq<NX>>>();
+  s->settings.regularisation_initial = 0;
+  cold_start(s->solution, Vec<double, kNu>::Zero());
+  (void)begin(*p, s->settings, s->workspace, s->solution, Vec<double, NX>::Ones());
+  bool ok = true;
+  for (auto _ : state) {
+    ok = legacy::backward_pass(*p, s->settings, s->workspace, s->solution, *scratch);
+    benchmark::DoNotOptimize(ok);
+    benchmark::ClobberMemory();
+  }
+  if (!ok) state.SkipWithError("backward pass failed");
+  auto cur = std::make_unique<Solver<Lq<NX>, kN>>();
+  cur->settings.regularisation_initial = 0;
+  cold_start(cur->solution, Vec<double, kNu>::Zero());
+  (void)begin(*p, cur->settings, cur->workspace, cur->solution, Vec<double, NX>::Ones());
+  (void)backward_pass(*p, cur->settings, cur->workspace, cur->solution);
+  double dv = 0, dk = 0;
+  for (int t = 0; t < kN; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    dv = std::max(dv, (cur->solution.V_xx[i] - s->solution.V_xx[i]).norm() / s->solution.V_xx[i].norm());
+    dk = std::max(dk, (cur->solution.K[i] - s->solution.K[i]).norm() / s->solution.K[i].norm());
+  }
+  state.counters["rel_diff_Vxx"] = dv;
+  state.counters["rel_diff_K"] = dk;
 }
 
 // Backward pass + the forward rollout of the new controls (one factorisation and solve).
@@ -351,6 +502,7 @@ void BM_P3_Riccati(benchmark::State& state) {
 
 #define RETRO_P3(NX)                                                                      \
   BENCHMARK_TEMPLATE(BM_P3_SolverBackwardPass, NX)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);       \
+  BENCHMARK_TEMPLATE(BM_P3_LegacyBackwardPass, NX)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);       \
   BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::plain)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);   \
   BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::noalias)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of); \
   BENCHMARK_TEMPLATE(BM_P3_Riccati, NX, Product::lazy)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);    \
@@ -442,8 +594,11 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       const Figure* b = get("BM_P1_Phase<" + t + ", Phase::backward>");
       const Figure* f = get("BM_P1_Phase<" + t + ", Phase::forward>");
       if (d == nullptr || b == nullptr || f == nullptr) continue;
-      std::printf("                       %4d %12.2f %9.2f %8.2f %8.2f\n", T, d->cpu_us / T, b->cpu_us / T,
+      std::printf("                       %4d %12.2f %9.2f %8.2f %8.2f", T, d->cpu_us / T, b->cpu_us / T,
                   f->cpu_us / T, (d->cpu_us + b->cpu_us + f->cpu_us) / T);
+      if (const Figure* bl = get("BM_P1_Phase<" + t + ", Phase::backward_legacy>"))
+        std::printf("   (previous backward pass, same run: %.2f us, %.2fx)", bl->cpu_us / T, bl->cpu_us / b->cpu_us);
+      std::printf("\n");
     }
     const Figure* ip = get("BM_P1_Ipopt<50>");
     const Figure* c50 = get("BM_P1_Cold<50, Box::none>");
@@ -485,6 +640,10 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       double worst = 0;
       for (const Figure* f : v) worst = std::max(worst, counter(f, "rel_diff_P0"));
       std::printf("   max rel. diff of P_0 vs default %.1g\n", worst);
+      if (const Figure* lb = get("BM_P3_LegacyBackwardPass<" + n + ">"))
+        std::printf("      previous solver backward pass (same run) %.3f us per stage: the current one is %.2fx faster "
+                    "(max rel. diff V_xx %.1g, K %.1g)\n",
+                    lb->cpu_us / kN, lb->cpu_us / sb->cpu_us, counter(lb, "rel_diff_Vxx"), counter(lb, "rel_diff_K"));
     }
     if (const Figure* fs = get("BM_P3_SolverFactoriseAndSolve<14>"))
       std::printf("  nx 14 solver backward pass + forward rollout (factorise and solve): %.1f us (outside: HPIPM 70)\n",

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 
 #include <Eigen/Cholesky>
@@ -25,6 +26,7 @@
 #include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
 #include "retro/ddp/box_qp.hpp"
+#include "retro/ddp/kernels.hpp"
 #include "retro/ddp/problem.hpp"
 #include "retro/ddp/settings.hpp"
 #include "retro/ddp/solution.hpp"
@@ -113,6 +115,22 @@ inline void compute_derivatives(const P& problem, Workspace<P, T>& work, Solutio
 // One backward pass at the regularisation work.regularisation. Returns false (and leaves the gains
 // partially written) when Q_uu + reg I, or the box QP's free Hessian, is not positive definite or a
 // non-finite term appears; the caller then increases the regularisation.
+//
+// Per stage (V = V_xx[t+1], symmetric: l_xx[T] is the problem's, every other V_xx is symmetrised):
+//   VA = V f_x, VB = V f_u                       (the only products with V, each computed once)
+//   Q_xx = l_xx + (VA)' f_x,  Q_xu = l_ux' + (VA)' f_u,  Q_uu = l_uu + (VB)' f_u
+//   (Q_xu = Q_ux' is kept transposed so that every product below is a column-major "X * Y" kernel
+//   with 14-row columns; kernels.hpp.)
+//   H = Q_uu + mu I = L L' (in-place Cholesky; a failed pivot also rejects non-finite entries).
+//   Box: when the unconstrained step k = -H^-1 Q_u lies inside [u_lower - u_bar, u_upper - u_bar] it
+//   is the box QP's minimiser (H positive definite, convex QP) and nothing is clamped, so the box QP is
+//   skipped and the step is bit-identical to the unbounded path; otherwise the projected-Newton box QP
+//   (warm-started from the previous k) gives k, the clamped set and the masked factor.
+//   K' = -Z H_ff^-1 = -(Z L^-T) L^-1 with Z = Q_xu, clamped columns zeroed (L^-1 is the masked
+//   inverse for the box QP's factor, so the clamped columns of K' come out exactly zero).
+//   V_x = Q_x + K'(Q_uu k + Q_u) + Q_xu k
+//   V_xx = sym(Q_xx + (K' Q_uu + 2 Q_xu) K) = sym(Q_xx) + K'Q_uu K + K'Q_ux + Q_ux'K  (unregularised
+//   Q_uu, exact for clamped gains too; one 14 x 7 x 14 product instead of three).
 template <Problem P, int T>
 inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& settings, Workspace<P, T>& w,
                           Solution<P, T>& sol) noexcept {
@@ -129,19 +147,19 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     const auto& fu = sol.f_u[i];
     const auto& Vx1 = sol.V_x[i + 1];
     const auto& Vxx1 = sol.V_xx[i + 1];
-    w.fxT_Vxx.noalias() = fx.transpose() * Vxx1;
-    w.fuT_Vxx.noalias() = fu.transpose() * Vxx1;
+    kernels::gemm(Vxx1, fx, nullptr, w.VA);
+    kernels::gemm(Vxx1, fu, nullptr, w.VB);
+    w.AtV = w.VA.transpose();
+    w.BtV = w.VB.transpose();
     w.Q_x = w.l_x[i];
     w.Q_x.noalias() += fx.transpose() * Vx1;
     w.Q_u = w.l_u[i];
     w.Q_u.noalias() += fu.transpose() * Vx1;
-    w.Q_xx = w.l_xx[i];
-    w.Q_xx.noalias() += w.fxT_Vxx * fx;
-    w.Q_ux = w.l_ux[i];
-    w.Q_ux.noalias() += w.fuT_Vxx * fx;
+    kernels::gemm(w.AtV, fx, &w.l_xx[i], w.Q_xx);
+    w.Q_xu = w.l_ux[i].transpose();
+    kernels::gemm_acc(w.AtV, fu, w.Q_xu);
     auto& Quu = sol.Q_uu[i];
-    Quu = w.l_uu[i];
-    Quu.noalias() += w.fuT_Vxx * fu;
+    kernels::gemm(w.BtV, fu, &w.l_uu[i], Quu);
     if constexpr (HasDynamicsHessian<P>) {
       if (settings.mode == SolverMode::full_ddp) {
         w.H_xx.setZero();
@@ -149,47 +167,73 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
         w.H_uu.setZero();
         problem.dynamics_hessian(w.data, sol.x_bar[i], sol.u_bar[i], t, Vx1, w.H_xx, w.H_ux, w.H_uu);
         w.Q_xx += w.H_xx;
-        w.Q_ux += w.H_ux;
+        w.Q_xu += w.H_ux.transpose();
         Quu += w.H_uu;
       }
     }
-    if (!all_finite(w.Q_u) || !all_finite(Quu) || !all_finite(w.Q_ux)) return false;
-    w.Q_uu_reg = Quu;
-    w.Q_uu_reg.diagonal().array() += w.regularisation;
+    // One reduction instead of three element-wise scans: the sum is finite iff every term is (up to
+    // an overflow of the sum near 1e308, which is rejected too).
+    if (!is_finite(w.Q_u.sum() + Quu.sum() + w.Q_xu.sum())) return false;
+    w.L = Quu;
+    w.L.diagonal().array() += w.regularisation;
     auto& k = sol.k[i];
     auto& K = sol.K[i];
+    bool factorised = kernels::cholesky_in_place<S, NU>(w.L);
+    if (factorised) kernels::lower_triangular_inverse<S, NU>(w.L, w.Linv);
+    std::uint32_t clamped = 0u;
     if (w.bounded) {
       const Vec<S, NU> lo = w.u_lower[i] - sol.u_bar[i];
       const Vec<S, NU> hi = w.u_upper[i] - sol.u_bar[i];
-      box_qp<S, NU>(w.Q_uu_reg, w.Q_u, lo, hi, k, settings.box_qp_max_iterations, w.qp);
-      if (w.qp.status == BoxQpStatus::not_positive_definite) return false;
-      k = w.qp.x;
-      sol.clamped[i] = w.qp.clamped;
-      Mat<S, NU, P::NX> rhs = w.Q_ux;
-      for (int r = 0; r < NU; ++r)
-        if ((w.qp.clamped >> r) & 1u) rhs.row(r).setZero();
-      K.noalias() = -w.qp.factor.solve(rhs);
+      bool inside = false;
+      if (factorised) {
+        kernels::inverse_solve_negated<S, NU>(w.Linv, w.Q_u, w.k_free);
+        inside = (w.k_free.array() >= lo.array()).all() && (w.k_free.array() <= hi.array()).all();
+      }
+      if (inside) {
+        k = w.k_free;
+      } else {
+        w.Q_uu_reg = Quu;
+        w.Q_uu_reg.diagonal().array() += w.regularisation;
+        box_qp<S, NU>(w.Q_uu_reg, w.Q_u, lo, hi, k, settings.box_qp_max_iterations, w.qp);
+        if (w.qp.status == BoxQpStatus::not_positive_definite) return false;
+        k = w.qp.x;
+        clamped = w.qp.clamped;
+        kernels::lower_triangular_inverse<S, NU>(w.qp.factor.matrixLLT(), w.Linv);
+        factorised = true;
+      }
     } else {
-      if (!detail::masked_factorise<S, NU>(w.Q_uu_reg, 0u, w.qp)) return false;
-      k.noalias() = -w.qp.factor.solve(w.Q_u);
-      K.noalias() = -w.qp.factor.solve(w.Q_ux);
-      sol.clamped[i] = 0u;
+      if (!factorised) return false;
+      kernels::inverse_solve_negated<S, NU>(w.Linv, w.Q_u, k);
     }
+    if (!factorised) return false;
+    sol.clamped[i] = clamped;
+    // K' = -(Z L^-T) L^-1: two products with the triangular inverse (zero strict upper triangle).
+    w.LinvT = w.Linv.transpose();
+    w.NegLinv = -w.Linv;
+    if (clamped != 0u) {
+      w.Z = w.Q_xu;
+      for (int r = 0; r < NU; ++r)
+        if ((clamped >> r) & 1u) w.Z.col(r).setZero();
+      kernels::gemm(w.Z, w.LinvT, nullptr, w.ZLt);
+    } else {
+      kernels::gemm(w.Q_xu, w.LinvT, nullptr, w.ZLt);
+    }
+    kernels::gemm(w.ZLt, w.NegLinv, nullptr, w.Kt);
+    K = w.Kt.transpose();
     // Value function (the unregularised Q_uu, as Tassa et al.): exact for clamped gains too.
-    const Vec<S, NU> Quu_k = Quu * k;
+    w.Quu_k.noalias() = Quu * k;
     w.d1 += k.dot(w.Q_u);
-    w.d2 += k.dot(Quu_k);
+    w.d2 += k.dot(w.Quu_k);
     auto& Vx = sol.V_x[i];
     auto& Vxx = sol.V_xx[i];
     Vx = w.Q_x;
-    Vx.noalias() += K.transpose() * (Quu_k + w.Q_u);
-    Vx.noalias() += w.Q_ux.transpose() * k;
-    w.KT_Quu.noalias() = K.transpose() * Quu;
-    Vxx = w.Q_xx;
-    Vxx.noalias() += w.KT_Quu * K;
-    Vxx.noalias() += K.transpose() * w.Q_ux;
-    Vxx.noalias() += w.Q_ux.transpose() * K;
-    Vxx = S(0.5) * (Vxx + Vxx.transpose()).eval();
+    w.Quu_k += w.Q_u;
+    Vx.noalias() += w.Kt * w.Quu_k;
+    Vx.noalias() += w.Q_xu * k;
+    w.Mt = S(2) * w.Q_xu;
+    kernels::gemm_acc(w.Kt, Quu, w.Mt);
+    kernels::gemm(w.Mt, K, &w.Q_xx, w.W);
+    Vxx.noalias() = S(0.5) * (w.W + w.W.transpose());
     S gmax = S(0);
     for (int r = 0; r < NU; ++r) {
       const S g = std::abs(k(r)) / (std::abs(sol.u_bar[i](r)) + S(1));

@@ -39,15 +39,27 @@ struct Workspace {
   std::array<Vec<S, NU>, T> u_try{};
   S cost_try = S(0);
 
-  // One stage of the backward pass.
+  // One stage of the backward pass (solver.hpp, backward_pass, names the terms).
   Vec<S, NX> Q_x = Vec<S, NX>::Zero();
   Vec<S, NU> Q_u = Vec<S, NU>::Zero();
   Mat<S, NX, NX> Q_xx = Mat<S, NX, NX>::Zero();
-  Mat<S, NU, NX> Q_ux = Mat<S, NU, NX>::Zero();
-  Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();
-  Mat<S, NX, NX> fxT_Vxx = Mat<S, NX, NX>::Zero();
-  Mat<S, NU, NX> fuT_Vxx = Mat<S, NU, NX>::Zero();
-  Mat<S, NX, NU> KT_Quu = Mat<S, NX, NU>::Zero();
+  Mat<S, NX, NU> Q_xu = Mat<S, NX, NU>::Zero();   // Q_ux', kept transposed
+  Mat<S, NX, NX> VA = Mat<S, NX, NX>::Zero();     // V_xx[t+1] f_x
+  Mat<S, NX, NX> AtV = Mat<S, NX, NX>::Zero();    // its transpose, f_x' V_xx[t+1]
+  Mat<S, NX, NU> VB = Mat<S, NX, NU>::Zero();     // V_xx[t+1] f_u
+  Mat<S, NU, NX> BtV = Mat<S, NU, NX>::Zero();    // f_u' V_xx[t+1]
+  Mat<S, NU, NU> L = Mat<S, NU, NU>::Zero();      // Cholesky factor of Q_uu + mu I (or the box QP's masked one)
+  Mat<S, NU, NU> Linv = Mat<S, NU, NU>::Zero();   // L^-1 (lower)
+  Mat<S, NU, NU> LinvT = Mat<S, NU, NU>::Zero();  // L^-T
+  Mat<S, NU, NU> NegLinv = Mat<S, NU, NU>::Zero();  // -L^-1
+  Mat<S, NX, NU> ZLt = Mat<S, NX, NU>::Zero();    // Z L^-T
+  Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();  // Q_uu + mu I for the box QP
+  Vec<S, NU> k_free = Vec<S, NU>::Zero();         // unconstrained step (box path)
+  Vec<S, NU> Quu_k = Vec<S, NU>::Zero();
+  Mat<S, NX, NU> Z = Mat<S, NX, NU>::Zero();      // Q_xu with the clamped columns zeroed
+  Mat<S, NX, NU> Kt = Mat<S, NX, NU>::Zero();     // K'
+  Mat<S, NX, NU> Mt = Mat<S, NX, NU>::Zero();     // K' Q_uu + 2 Q_xu
+  Mat<S, NX, NX> W = Mat<S, NX, NX>::Zero();      // V_xx before symmetrisation
   Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();  // full-DDP second-order terms
   Mat<S, NU, NX> H_ux = Mat<S, NU, NX>::Zero();
   Mat<S, NU, NU> H_uu = Mat<S, NU, NU>::Zero();
