@@ -423,16 +423,19 @@ TEST(DdpKernels, CholeskyInverseAndSolves) {
   kernels::lower_triangular_inverse<double, 7>(L, Linv);
   EXPECT_LT((Linv * Ll - Mat<double, 7, 7>::Identity()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ(Linv.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().cwiseAbs().maxCoeff(), 0.0);
-  Vec<double, 7> x;
-  kernels::inverse_solve_negated<double, 7>(Linv, gv, x);
-  EXPECT_LT((H * x + gv).cwiseAbs().maxCoeff(), 1e-11);
-  kernels::llt_solve_negated<double, 7>(L, gv, x);
-  EXPECT_LT((H * x + gv).cwiseAbs().maxCoeff(), 1e-11);
-  Mat<double, 14, 7> Z, X;
-  for (int j = 0; j < 7; ++j)
-    for (int i = 0; i < 14; ++i) Z(i, j) = n(g);
-  kernels::llt_solve_right_negated<double, 14, 7>(L, Z, X);
-  EXPECT_LT((X * H + Z).cwiseAbs().maxCoeff(), 1e-11);
+  Mat<double, 7, 7> NegLinvT, NegHinv;
+  kernels::negated_inverse_from_factor<double, 7>(L, Linv, NegLinvT, NegHinv);
+  EXPECT_LT((NegHinv * H + Mat<double, 7, 7>::Identity()).cwiseAbs().maxCoeff(), 1e-11);
+  EXPECT_EQ((NegHinv - NegHinv.transpose()).cwiseAbs().maxCoeff(), 0.0);  // symmetric bit for bit
+  // A masked factor (rows/columns 1 and 4 clamped): the inverse is -I there, exactly.
+  BoxQpResult<double, 7> qp;
+  ASSERT_TRUE((retro::ddp::detail::masked_factorise<double, 7>(H, (1u << 1) | (1u << 4), qp)));
+  kernels::negated_inverse_from_factor<double, 7>(qp.factor.matrixLLT(), Linv, NegLinvT, NegHinv);
+  for (const int r : {1, 4})
+    for (int j = 0; j < 7; ++j) {
+      EXPECT_EQ(NegHinv(r, j), r == j ? -1.0 : 0.0);
+      EXPECT_EQ(NegHinv(j, r), r == j ? -1.0 : 0.0);
+    }
   // Not positive definite, NaN in the lower triangle: rejected.
   Mat<double, 7, 7> bad = H;
   bad(3, 3) = -1.0;

@@ -126,8 +126,9 @@ inline void compute_derivatives(const P& problem, Workspace<P, T>& work, Solutio
 //   is the box QP's minimiser (H positive definite, convex QP) and nothing is clamped, so the box QP is
 //   skipped and the step is bit-identical to the unbounded path; otherwise the projected-Newton box QP
 //   (warm-started from the previous k) gives k, the clamped set and the masked factor.
-//   K' = -Z H_ff^-1 = -(Z L^-T) L^-1 with Z = Q_xu, clamped columns zeroed (L^-1 is the masked
-//   inverse for the box QP's factor, so the clamped columns of K' come out exactly zero).
+//   -H^-1 = -L^-T L^-1 from the triangular inverse; k = -H^-1 Q_u, K' = -Z H_ff^-1 with Z = Q_xu,
+//   clamped columns zeroed (for the box QP's masked factor the inverse is masked too, so the clamped
+//   columns of K' come out exactly zero).
 //   V_x = Q_x + K'(Q_uu k + Q_u) + Q_xu k
 //   V_xx = sym(Q_xx + (K' Q_uu + 2 Q_xu) K) = sym(Q_xx) + K'Q_uu K + K'Q_ux + Q_ux'K  (unregularised
 //   Q_uu, exact for clamped gains too; one 14 x 7 x 14 product instead of three).
@@ -179,14 +180,14 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     auto& k = sol.k[i];
     auto& K = sol.K[i];
     bool factorised = kernels::cholesky_in_place<S, NU>(w.L);
-    if (factorised) kernels::lower_triangular_inverse<S, NU>(w.L, w.Linv);
+    if (factorised) kernels::negated_inverse_from_factor<S, NU>(w.L, w.Linv, w.NegLinvT, w.NegHinv);
     std::uint32_t clamped = 0u;
     if (w.bounded) {
       const Vec<S, NU> lo = w.u_lower[i] - sol.u_bar[i];
       const Vec<S, NU> hi = w.u_upper[i] - sol.u_bar[i];
       bool inside = false;
       if (factorised) {
-        kernels::inverse_solve_negated<S, NU>(w.Linv, w.Q_u, w.k_free);
+        w.k_free.noalias() = w.NegHinv * w.Q_u;
         inside = (w.k_free.array() >= lo.array()).all() && (w.k_free.array() <= hi.array()).all();
       }
       if (inside) {
@@ -198,27 +199,25 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
         if (w.qp.status == BoxQpStatus::not_positive_definite) return false;
         k = w.qp.x;
         clamped = w.qp.clamped;
-        kernels::lower_triangular_inverse<S, NU>(w.qp.factor.matrixLLT(), w.Linv);
+        kernels::negated_inverse_from_factor<S, NU>(w.qp.factor.matrixLLT(), w.Linv, w.NegLinvT, w.NegHinv);
         factorised = true;
       }
     } else {
       if (!factorised) return false;
-      kernels::inverse_solve_negated<S, NU>(w.Linv, w.Q_u, k);
+      k.noalias() = w.NegHinv * w.Q_u;
     }
     if (!factorised) return false;
     sol.clamped[i] = clamped;
-    // K' = -(Z L^-T) L^-1: two products with the triangular inverse (zero strict upper triangle).
-    w.LinvT = w.Linv.transpose();
-    w.NegLinv = -w.Linv;
+    // K' = Z (-H^-1) (for a masked factor, -H^-1 is -I on the clamped rows and columns, so the
+    // clamped columns of K' are exactly zero).
     if (clamped != 0u) {
       w.Z = w.Q_xu;
       for (int r = 0; r < NU; ++r)
         if ((clamped >> r) & 1u) w.Z.col(r).setZero();
-      kernels::gemm(w.Z, w.LinvT, nullptr, w.ZLt);
+      kernels::gemm(w.Z, w.NegHinv, nullptr, w.Kt);
     } else {
-      kernels::gemm(w.Q_xu, w.LinvT, nullptr, w.ZLt);
+      kernels::gemm(w.Q_xu, w.NegHinv, nullptr, w.Kt);
     }
-    kernels::gemm(w.ZLt, w.NegLinv, nullptr, w.Kt);
     K = w.Kt.transpose();
     // Value function (the unregularised Q_uu, as Tassa et al.): exact for clamped gains too.
     w.Quu_k.noalias() = Quu * k;
@@ -233,7 +232,7 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     w.Mt = S(2) * w.Q_xu;
     kernels::gemm_acc(w.Kt, Quu, w.Mt);
     kernels::gemm(w.Mt, K, &w.Q_xx, w.W);
-    Vxx.noalias() = S(0.5) * (w.W + w.W.transpose());
+    kernels::symmetrise<S, P::NX>(w.W, Vxx);
     S gmax = S(0);
     for (int r = 0; r < NU; ++r) {
       const S g = std::abs(k(r)) / (std::abs(sol.u_bar[i](r)) + S(1));

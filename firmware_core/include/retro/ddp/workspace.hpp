@@ -50,9 +50,8 @@ struct Workspace {
   Mat<S, NU, NX> BtV = Mat<S, NU, NX>::Zero();    // f_u' V_xx[t+1]
   Mat<S, NU, NU> L = Mat<S, NU, NU>::Zero();      // Cholesky factor of Q_uu + mu I (or the box QP's masked one)
   Mat<S, NU, NU> Linv = Mat<S, NU, NU>::Zero();   // L^-1 (lower)
-  Mat<S, NU, NU> LinvT = Mat<S, NU, NU>::Zero();  // L^-T
-  Mat<S, NU, NU> NegLinv = Mat<S, NU, NU>::Zero();  // -L^-1
-  Mat<S, NX, NU> ZLt = Mat<S, NX, NU>::Zero();    // Z L^-T
+  Mat<S, NU, NU> NegLinvT = Mat<S, NU, NU>::Zero();  // -L^-T
+  Mat<S, NU, NU> NegHinv = Mat<S, NU, NU>::Zero();   // -(Q_uu + mu I)^-1 (or of the masked free Hessian)
   Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();  // Q_uu + mu I for the box QP
   Vec<S, NU> k_free = Vec<S, NU>::Zero();         // unconstrained step (box path)
   Vec<S, NU> Quu_k = Vec<S, NU>::Zero();
