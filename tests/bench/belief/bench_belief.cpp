@@ -2,6 +2,9 @@
 // for T = 100 (target < 5 us), its parts, the Gaussian KL and GMM inference. The baseline, measured in
 // the same run, is one 6x6 covariance product Q = F P F^T (the unit of work of a naive EKF step); each
 // benchmark reports its thread CPU time per iteration and that time in baseline units ("x_baseline").
+// The *_OldRk4 benchmarks run the horizon as it was before the horizon kernels (RK4 and
+// propagate_covariance on every substep, predict_belief_rk4_reference below), so the speed-up is a
+// same-run ratio.
 #include <benchmark/benchmark.h>
 
 #include <ctime>
@@ -66,6 +69,33 @@ struct Fixture {
   }
 };
 
+// The previous predict_belief horizon loop (same gap bridging, RK4 + one covariance step per substep),
+// kept here as the cost reference.
+template <int T>
+rb::PredictionStatus predict_belief_rk4_reference(const rb::BallTrackerModel<double>& m, const rb::BallTrackerData<double>& d,
+                                                  double t0_s, double dt_s, rb::BeliefTrajectory<double, T>& out) {
+  if (d.state != rb::TrackState::tracking) return rb::PredictionStatus::no_track;
+  rb::BallState<double> x = d.x;
+  rb::BallCovariance<double> P = d.P;
+  rb::detail::propagate(m, t0_s - d.t_s, x, P);
+  const double k = m.ball.drag_k();
+  const double q = m.settings.process_noise_m2_s3;
+  int n = rb::detail::substep_count(dt_s, m.settings.horizon_max_substep_s);
+  if (n > rb::kMaxHorizonSubsteps) n = rb::kMaxHorizonSubsteps;
+  const double h = dt_s / n;
+  Eigen::Vector3d p = x.head<3>(), v = x.tail<3>();
+  out.t0_s = t0_s;
+  out.dt_s = dt_s;
+  out.steps[0].mean = p;
+  out.steps[0].covariance = P.topLeftCorner<3, 3>();
+  for (int s = 1; s <= T; ++s) {
+    for (int i = 0; i < n; ++i) rb::propagate_step(m.ball.gravity_m_s2, k, h, q, p, v, P);
+    out.steps[static_cast<std::size_t>(s)].mean = p;
+    out.steps[static_cast<std::size_t>(s)].covariance = P.topLeftCorner<3, 3>();
+  }
+  return retro::all_finite(p) && retro::all_finite(P) ? rb::PredictionStatus::ok : rb::PredictionStatus::numerical;
+}
+
 const Fixture& fixture() {
   static const Fixture f;
   return f;
@@ -110,6 +140,33 @@ void BM_Horizon100Only(benchmark::State& state) {
   report(state, start);
 }
 BENCHMARK(BM_Horizon100Only);
+
+void BM_UpdatePlusHorizon100_OldRk4(benchmark::State& state) {
+  const auto& fx = fixture();
+  auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  rb::BallTrackerData<double> d;
+  const double start = cpu_ns();
+  for (auto _ : state) {
+    d = fx.tracking;
+    benchmark::DoNotOptimize(rb::tracker_update(fx.model, d, fx.next));
+    benchmark::DoNotOptimize(predict_belief_rk4_reference(fx.model, d, fx.next.t_s, 0.01, *traj));
+    benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
+  }
+  report(state, start);
+}
+BENCHMARK(BM_UpdatePlusHorizon100_OldRk4);
+
+void BM_Horizon100Only_OldRk4(benchmark::State& state) {
+  const auto& fx = fixture();
+  auto traj = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  const double start = cpu_ns();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(predict_belief_rk4_reference(fx.model, fx.tracking, fx.tracking.t_s, 0.01, *traj));
+    benchmark::DoNotOptimize(traj->steps[100].covariance(0, 0));
+  }
+  report(state, start);
+}
+BENCHMARK(BM_Horizon100Only_OldRk4);
 
 void BM_KlGaussian3(benchmark::State& state) {
   rb::Gaussian3<double> p, q;
