@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -348,6 +349,209 @@ TEST(BeliefTrajectory, UpdatePlusPredictionAllocationFreeAndBitIdentical) {
   run(a);
   run(b);
   EXPECT_EQ(a, b);
+}
+
+// ---- Horizon accuracy (docs/belief.md, Cost) --------------------------------------------------------
+// The previous horizon (RK4 and propagate_covariance on every substep), kept as the "before" figure.
+template <int T>
+void predict_rk4_per_substep(const Model& m, const rb::BallState<double>& x0, const rb::BallCovariance<double>& P0,
+                             double dt, rb::BeliefTrajectory<double, T>& out) {
+  const int n = std::min(rb::detail::substep_count(dt, m.settings.horizon_max_substep_s), rb::kMaxHorizonSubsteps);
+  const double h = dt / n;
+  Eigen::Vector3d p = x0.head<3>(), v = x0.tail<3>();
+  rb::BallCovariance<double> P = P0;
+  out.steps[0] = {p, P.topLeftCorner<3, 3>()};
+  for (int s = 1; s <= T; ++s) {
+    for (int i = 0; i < n; ++i) rb::propagate_step(m.ball.gravity_m_s2, m.ball.drag_k(), h, m.settings.process_noise_m2_s3, p, v, P);
+    out.steps[static_cast<std::size_t>(s)] = {p, P.topLeftCorner<3, 3>()};
+  }
+}
+
+// Reference covariance: the continuous Lyapunov equation P' = A P + P A^T + q [0 0; 0 I] along the flight,
+// with A = df/dx by central differences of the host simulator's flight_derivative (not the core's
+// Jacobian), both integrated together by classic RK4 in 0.1 ms steps. Returns Ppp at t0 + k dt.
+std::vector<Eigen::Matrix3d> lyapunov_reference(const rt::FlightParams& f, const rb::BallState<double>& x0,
+                                                const rb::BallCovariance<double>& P0, double q, double dt, int T) {
+  using M6 = Eigen::Matrix<double, 6, 6>;
+  auto jac = [&](const rt::FlightState& x) {
+    M6 A;
+    for (int j = 0; j < 6; ++j) {
+      rt::FlightState a = x, b = x;
+      const double e = 1e-6 * std::max(1.0, std::abs(x(j)));
+      a(j) += e;
+      b(j) -= e;
+      A.col(j) = (rt::flight_derivative(f, a) - rt::flight_derivative(f, b)) / (2 * e);
+    }
+    return A;
+  };
+  M6 Qc = M6::Zero();
+  Qc.bottomRightCorner<3, 3>() = q * Eigen::Matrix3d::Identity();
+  auto dP = [&](const rt::FlightState& x, const M6& P) {
+    const M6 A = jac(x);
+    return M6(A * P + P * A.transpose() + Qc);
+  };
+  const int sub = static_cast<int>(std::lround(dt / 1e-4));
+  const double h = dt / sub;
+  rt::FlightState x = x0;
+  M6 P = P0;
+  std::vector<Eigen::Matrix3d> out{P.topLeftCorner<3, 3>()};
+  for (int k = 1; k <= T; ++k) {
+    for (int i = 0; i < sub; ++i) {
+      const rt::FlightState k1 = rt::flight_derivative(f, x);
+      const M6 l1 = dP(x, P);
+      const rt::FlightState x2 = x + 0.5 * h * k1;
+      const rt::FlightState k2 = rt::flight_derivative(f, x2);
+      const M6 l2 = dP(x2, P + 0.5 * h * l1);
+      const rt::FlightState x3 = x + 0.5 * h * k2;
+      const rt::FlightState k3 = rt::flight_derivative(f, x3);
+      const M6 l3 = dP(x3, P + 0.5 * h * l2);
+      const rt::FlightState x4 = x + h * k3;
+      const rt::FlightState k4 = rt::flight_derivative(f, x4);
+      const M6 l4 = dP(x4, P + h * l3);
+      x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      P += h / 6 * (l1 + 2 * l2 + 2 * l3 + l4);
+    }
+    out.push_back(P.topLeftCorner<3, 3>());
+  }
+  return out;
+}
+
+double kl3(const Eigen::Matrix3d& S0, const Eigen::Matrix3d& S1) {  // KL(N(0, S0) || N(0, S1)), by LU (independent)
+  const Eigen::Matrix3d X = S1.inverse() * S0;
+  return 0.5 * (X.trace() - 3.0 - std::log(S0.determinant() / S1.determinant()));
+}
+
+struct HorizonError {
+  double mean_m = 0, cov_rel = 0, cov_kl = 0;  // worst over throws and steps
+  void add(const rb::Gaussian3<double>& g, const Eigen::Vector3d& p_ref, const Eigen::Matrix3d& S_ref) {
+    mean_m = std::max(mean_m, (g.mean - p_ref).norm());
+    cov_rel = std::max(cov_rel, (g.covariance - S_ref).norm() / S_ref.norm());
+    cov_kl = std::max(cov_kl, kl3(g.covariance, S_ref));
+  }
+};
+
+// Worst errors of the horizon (now) and of the RK4-per-substep scheme it replaced (before) over throws
+// from 3 to 25 m/s in random directions (upward ones included) with random positive definite P0.
+void horizon_errors(double dt, double q, HorizonError& now, HorizonError& before) {
+  constexpr int T = 100;
+  Model m;
+  m.settings.process_noise_m2_s3 = q;
+  const auto f = flight_for(m);
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto a = std::make_unique<rb::BeliefTrajectory<double, T>>();
+  auto b = std::make_unique<rb::BeliefTrajectory<double, T>>();
+  for (int trial = 0; trial < 8; ++trial) {
+    Eigen::Vector3d dir;
+    do dir = Eigen::Vector3d(u(rng), u(rng), u(rng));
+    while (dir.norm() > 1.0 || dir.norm() < 0.2);
+    const double speed = trial == 0 ? 25.0 : 3.0 + 22.0 * (0.5 + 0.5 * u(rng));
+    rb::BallState<double> x0;
+    x0 << 3.0, 0.0, 1.4, speed * dir.normalized();
+    Eigen::Matrix<double, 6, 6> A;
+    for (int i = 0; i < 36; ++i) A(i) = u(rng);
+    const rb::BallCovariance<double> P0 = 1e-5 * (A * A.transpose()) + 1e-6 * rb::BallCovariance<double>::Identity();
+    ASSERT_EQ(rb::predict_belief_from_state(m, x0, P0, 0.0, 0.0, dt, *a), rb::PredictionStatus::ok);
+    predict_rk4_per_substep(m, x0, P0, dt, *b);
+    const auto ref = lyapunov_reference(f, x0, P0, q, dt, T);
+    for (int k = 0; k <= T; ++k) {
+      const rt::FlightState xr = rt::integrate_flight(f, x0, k * dt, 1e-13);
+      now.add((*a)[k], xr.head<3>(), ref[static_cast<std::size_t>(k)]);
+      before.add((*b)[k], xr.head<3>(), ref[static_cast<std::size_t>(k)]);
+    }
+  }
+}
+
+TEST(BeliefTrajectory, HorizonMatchesIndependentReferencesMeanAndCovariance) {
+  // Mean against the adaptive Dormand-Prince flight (tol 1e-13); position covariance against the
+  // Lyapunov reference above. dt = 10 ms (1 substep: every other step is a Hermite midpoint) and
+  // 25 ms (3 substeps of 8.3 ms, the controller's case), T = 100, q = 0.01 (the default) and 0.
+  for (const double dt : {0.01, 0.025}) {
+    for (const double q : {0.01, 0.0}) {
+      HorizonError now, before;
+      horizon_errors(dt, q, now, before);
+      std::printf("horizon dt %.3f s q %.2g: worst mean error %.3g m (RK4 per substep %.3g m), covariance "
+                  "relative %.3g (%.3g), KL %.3g (%.3g)\n",
+                  dt, q, now.mean_m, before.mean_m, now.cov_rel, before.cov_rel, now.cov_kl, before.cov_kl);
+      // Measured (docs/belief.md): mean <= 0.67 um, covariance relative <= 9.4e-6, KL <= 1.7e-10; the
+      // bounds leave a factor of about 3 to 5. The camera noise is 3 mm.
+      EXPECT_LT(now.mean_m, 2e-6) << dt;
+      EXPECT_LT(now.cov_rel, 5e-5) << dt;
+      EXPECT_LT(now.cov_kl, 1e-9) << dt;
+      if (q > 0.0) {
+        EXPECT_LT(now.cov_rel, before.cov_rel) << dt;  // the noise integral is now J-aware
+      }
+    }
+  }
+}
+
+TEST(BeliefTrajectory, DragFreeHorizonIsExact) {
+  // Without drag the horizon kernels are exact: p0 + v0 t + g t^2/2 and
+  // Ppp(t) = Ppp + t (Ppv + Pvp) + t^2 Pvv + q t^3/3 I (the Hermite midpoints interpolate a cubic exactly).
+  Model m;
+  m.ball.air_density_kg_m3 = 0.0;
+  m.settings.process_noise_m2_s3 = 0.02;
+  rb::BallState<double> x0;
+  x0 << 3.0, 0.1, 1.2, -5.0, 0.2, 3.0;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01;
+  Eigen::Matrix<double, 6, 6> A;
+  for (int i = 0; i < 36; ++i) A(i) = n01(rng);
+  const rb::BallCovariance<double> P0 = 1e-5 * (A * A.transpose()) + 1e-6 * rb::BallCovariance<double>::Identity();
+  for (const double dt : {0.01, 0.025}) {
+    rb::BeliefTrajectory<double, 100> traj;
+    ASSERT_EQ(rb::predict_belief_from_state(m, x0, P0, 0.0, 0.0, dt, traj), rb::PredictionStatus::ok);
+    for (int k = 0; k <= 100; ++k) {
+      const double t = k * dt;
+      const Eigen::Vector3d pe = x0.head<3>() + t * x0.tail<3>() + 0.5 * t * t * m.ball.gravity_m_s2;
+      const Eigen::Matrix3d Se = P0.topLeftCorner<3, 3>() + t * (P0.topRightCorner<3, 3>() + P0.bottomLeftCorner<3, 3>()) +
+                                 t * t * P0.bottomRightCorner<3, 3>() +
+                                 (0.02 * t * t * t / 3.0) * Eigen::Matrix3d::Identity();
+      EXPECT_LT((traj[k].mean - pe).norm(), 1e-12) << k;
+      EXPECT_LT((traj[k].covariance - Se).norm(), 1e-12 * Se.norm()) << k;
+    }
+  }
+}
+
+TEST(BeliefTrajectory, PaddedAndPlainLanesGiveTheSameBits) {
+  // The horizon kernels run on 4-lane (one SIMD packet) or 3-lane vectors; the layout changes no bit.
+  Model m;
+  Data d;
+  d.state = rb::TrackState::tracking;
+  d.x << 3.0, 0.2, 1.4, -6.0, -0.3, 2.5;
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n01;
+  Eigen::Matrix<double, 6, 6> A;
+  for (int i = 0; i < 36; ++i) A(i) = n01(rng);
+  d.P = 1e-5 * (A * A.transpose()) + 1e-6 * rb::BallCovariance<double>::Identity();
+  auto a = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  auto b = std::make_unique<rb::BeliefTrajectory<double, 100>>();
+  for (const double dt : {0.01, 0.025, 0.02}) {
+    ASSERT_EQ((rb::predict_belief<double, 100, 4>(m, d, 0.003, dt, *a)), rb::PredictionStatus::ok);
+    ASSERT_EQ((rb::predict_belief<double, 100, 3>(m, d, 0.003, dt, *b)), rb::PredictionStatus::ok);
+    retro::test::BitHash ha, hb;
+    for (int k = 0; k <= 100; ++k) {
+      ha.add((*a)[k].mean);
+      ha.add((*a)[k].covariance);
+      hb.add((*b)[k].mean);
+      hb.add((*b)[k].covariance);
+      EXPECT_EQ((*a)[k].covariance, (*a)[k].covariance.transpose()) << k;  // exactly symmetric
+    }
+    EXPECT_EQ(ha.value(), hb.value()) << dt;
+  }
+  rb::BallTrackerModel<float> mf;
+  rb::BallTrackerData<float> df;
+  df.state = rb::TrackState::tracking;
+  df.x = d.x.cast<float>();
+  df.P = d.P.cast<float>();
+  auto fa = std::make_unique<rb::BeliefTrajectory<float, 20>>();
+  auto fb = std::make_unique<rb::BeliefTrajectory<float, 20>>();
+  ASSERT_EQ((rb::predict_belief<float, 20, 4>(mf, df, 0.0f, 0.025f, *fa)), rb::PredictionStatus::ok);
+  ASSERT_EQ((rb::predict_belief<float, 20, 3>(mf, df, 0.0f, 0.025f, *fb)), rb::PredictionStatus::ok);
+  for (int k = 0; k <= 20; ++k) {
+    EXPECT_EQ((*fa)[k].mean, (*fb)[k].mean) << k;
+    EXPECT_EQ((*fa)[k].covariance, (*fb)[k].covariance) << k;
+  }
 }
 
 TEST(Crossing, DragFreeClosedForm) {

@@ -13,6 +13,7 @@
 // All functions are allocation-free, branch-bounded and deterministic.
 #include <cmath>
 
+#include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
 
 namespace retro::belief {
@@ -169,6 +170,231 @@ inline void propagate_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Scalar q_m
   const Scalar sixth = h / Scalar(6);
   p += sixth * (v + Scalar(2) * v2 + Scalar(2) * v3 + v4);
   v += sixth * (a1 + Scalar(2) * a2 + Scalar(2) * a3 + a4);
+}
+
+
+// ---------------------------------------------------------------------------------------------------
+// Horizon kernels (used by predict_belief, belief_trajectory.hpp). The tracker keeps the RK4 functions
+// above; the horizon, which runs T (100) steps per call, uses cheaper kernels of comparable accuracy:
+//
+// Mean: a midpoint step with the leading error terms removed analytically ("corrected midpoint"),
+//   a1 = f(v), vm = v + h/2 a1, am = f(vm),
+//   p += h v + h^2/6 (a1 + 2 am) + h^4/24 J^2 a1,
+//   v += h am + h^3/6 J^2 a1 + h^3/24 f''(a1, a1),
+// with f(v) = g - k|v| v, J = f'(v) at the step start and f''(v)[a, a] = -k (2 s' a + (|a|^2 - s'^2)/|v| v),
+// s' = v.a/|v|. Plain midpoint has the local velocity error h^3 (J^2 f / 6 + f''(f, f) / 24); both terms
+// are added, so the method is third order (two square roots and one division per step, against RK4's
+// four square roots). Measured against the adaptive reference integrator (docs/belief.md, Cost).
+//
+// Covariance: the blocks of P in padded 3x3 form (columns are kHorizonLanes long: one SIMD packet when
+// Eigen vectorises, plain 3-vectors otherwise; both layouts give the same bits), with Ppv and
+// Pvp = Ppv^T both kept so every update is a column operation. One step of length dt with J frozen at
+// the step's midpoint velocity v (J = alpha I + beta v v^T, alpha = -k|v|, beta = -k/|v|):
+//   P <- F P F^T + Qd, F = [I B; 0 C], B = b0 I + b1 v v^T, C = c0 I + c1 v v^T, computed as in
+//   propagate_covariance (scaled copies plus rank-1 terms), with B and C to third order in dt J and the
+//   white-acceleration noise integral Qd to second order in J (covariance_block_step). The tracker's
+//   propagate_covariance stops at second order and uses the J-free Qd; over the horizon's longer steps
+//   the J terms of Qd matter (docs/belief.md, Cost).
+
+#if defined(EIGEN_VECTORIZE)
+inline constexpr int kHorizonLanes = 4;  // a padded 3-vector is one packet (AVX: 4 doubles, SSE: 4 floats)
+#else
+inline constexpr int kHorizonLanes = 3;
+#endif
+
+template <typename Scalar, int L = kHorizonLanes>
+using LaneVec = Vec<Scalar, L>;  // (x, y, z[, 0]): lanes beyond 3 are zero
+
+template <typename Scalar, int L = kHorizonLanes>
+struct BallCovarianceBlocks {
+  static_assert(L == 3 || L == 4, "a padded 3-vector has 3 or 4 lanes");
+  Mat<Scalar, L, 3> pp = Mat<Scalar, L, 3>::Zero();  // Cov(p, p)
+  Mat<Scalar, L, 3> pv = Mat<Scalar, L, 3>::Zero();  // Cov(p, v)
+  Mat<Scalar, L, 3> vp = Mat<Scalar, L, 3>::Zero();  // Cov(v, p) = pv^T, bit for bit
+  Mat<Scalar, L, 3> vv = Mat<Scalar, L, 3>::Zero();  // Cov(v, v)
+};
+
+// Blocks from a 6x6 covariance (symmetrised by reading its upper triangle).
+template <typename Scalar, int L>
+inline void load_covariance_blocks(const BallCovariance<Scalar>& P, BallCovarianceBlocks<Scalar, L>& c) noexcept {
+  c = BallCovarianceBlocks<Scalar, L>{};
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      const int lo = i < j ? i : j, hi = i < j ? j : i;
+      c.pp(i, j) = P(lo, hi);
+      c.vv(i, j) = P(3 + lo, 3 + hi);
+      c.pv(i, j) = P(i, 3 + j);
+      c.vp(i, j) = P(j, 3 + i);
+    }
+}
+
+template <typename Scalar, int L>
+[[nodiscard]] inline bool blocks_finite(const BallCovarianceBlocks<Scalar, L>& c) noexcept {
+  return all_finite(c.pp) && all_finite(c.pv) && all_finite(c.vp) && all_finite(c.vv);
+}
+
+template <typename Scalar, int L>
+[[nodiscard]] inline Scalar dot3(const LaneVec<Scalar, L>& a, const LaneVec<Scalar, L>& b) noexcept {
+  const LaneVec<Scalar, L> m = a.cwiseProduct(b);  // one packet product when vectorised
+  return m(0) + m(1) + m(2);                        // fixed order: the same bits for 3 and 4 lanes
+}
+
+// Per-horizon constants of the corrected-midpoint step of length h.
+template <typename Scalar>
+struct MidpointStepConstants {
+  Scalar h = Scalar(0), half_h = Scalar(0), h2_6 = Scalar(0), h3_6 = Scalar(0), h3_24 = Scalar(0), h4_24 = Scalar(0);
+  explicit MidpointStepConstants(Scalar h_s) noexcept
+      : h(h_s), half_h(Scalar(0.5) * h_s), h2_6(h_s * h_s / Scalar(6)), h3_6(h_s * h_s * h_s / Scalar(6)),
+        h3_24(h_s * h_s * h_s / Scalar(24)), h4_24(h_s * h_s * h_s * h_s / Scalar(24)) {}
+};
+
+// What one mean step leaves for the covariance: the speed at the step start and its inverse (0 below
+// 1e-9 m/s, where drag and its Jacobian vanish), and the midpoint velocity and speed.
+template <typename Scalar, int L>
+struct MidpointStage {
+  Scalar speed = Scalar(0), inv_speed = Scalar(0);      // |v|, 1/|v| at the step start
+  LaneVec<Scalar, L> v_mid = LaneVec<Scalar, L>::Zero();  // v + h/2 f(v)
+  Scalar speed_mid = Scalar(0);                           // |v_mid|
+};
+
+// One corrected-midpoint step (see above) of (p, v) by c.h > 0.
+template <typename Scalar, int L>
+inline void corrected_midpoint_step(const LaneVec<Scalar, L>& g, Scalar k, const MidpointStepConstants<Scalar>& c,
+                                    LaneVec<Scalar, L>& p, LaneVec<Scalar, L>& v,
+                                    MidpointStage<Scalar, L>& st) noexcept {
+  using std::sqrt;
+  using V = LaneVec<Scalar, L>;
+  const Scalar s1 = sqrt(dot3<Scalar, L>(v, v));
+  const V a1 = g - (k * s1) * v;
+  st.speed = s1;
+  st.v_mid = v + c.half_h * a1;
+  st.speed_mid = sqrt(dot3<Scalar, L>(st.v_mid, st.v_mid));
+  const V am = g - (k * st.speed_mid) * st.v_mid;
+  V jja = V::Zero(), f2 = V::Zero();  // J^2 a1 and f''(a1, a1); zero at rest
+  st.inv_speed = Scalar(0);
+  if (s1 > Scalar(1e-9)) {
+    const Scalar r1 = Scalar(1) / s1;
+    st.inv_speed = r1;
+    const Scalar sdot = r1 * dot3<Scalar, L>(v, a1);  // d|v|/dt
+    const V ja = (-k) * (s1 * a1 + sdot * v);          // J a1 = v''
+    jja = (-k) * (s1 * ja + (r1 * dot3<Scalar, L>(v, ja)) * v);
+    f2 = (-k) * ((Scalar(2) * sdot) * a1 + (r1 * (dot3<Scalar, L>(a1, a1) - sdot * sdot)) * v);
+  }
+  p += c.h * v + c.h2_6 * (a1 + Scalar(2) * am) + c.h4_24 * jja;
+  v += c.h * am + c.h3_6 * jja + c.h3_24 * f2;
+}
+
+// Per-horizon constants of a covariance step of length dt > 0 with noise density q >= 0: the powers of
+// dt for the transition matrix and the noise integral's coefficients (see covariance_block_step).
+template <typename Scalar>
+struct CovarianceStepConstants {
+  Scalar d1 = Scalar(0), d2 = Scalar(0), d3 = Scalar(0);  // dt, dt^2/2, dt^3/6
+  Scalar qvv0 = Scalar(0), qvv1 = Scalar(0), qvv2 = Scalar(0);  // q (dt, dt^2, 2/3 dt^3)
+  Scalar qpv0 = Scalar(0), qpv1 = Scalar(0), qpv2 = Scalar(0);  // q (dt^2/2, dt^3/2, 7/24 dt^4)
+  Scalar qpp0 = Scalar(0), qpp1 = Scalar(0), qpp2 = Scalar(0);  // q (dt^3/3, dt^4/4, 7/60 dt^5)
+  CovarianceStepConstants(Scalar dt_s, Scalar q_m2_s3) noexcept {
+    const Scalar q = q_m2_s3 > Scalar(0) ? q_m2_s3 : Scalar(0);
+    const Scalar t2 = dt_s * dt_s, t3 = t2 * dt_s, t4 = t3 * dt_s, t5 = t4 * dt_s;
+    d1 = dt_s;
+    d2 = Scalar(0.5) * t2;
+    d3 = t3 / Scalar(6);
+    qvv0 = q * dt_s;
+    qvv1 = q * t2;
+    qvv2 = q * (Scalar(2) * t3 / Scalar(3));
+    qpv0 = q * (Scalar(0.5) * t2);
+    qpv1 = q * (Scalar(0.5) * t3);
+    qpv2 = q * (Scalar(7) * t4 / Scalar(24));
+    qpp0 = q * (t3 / Scalar(3));
+    qpp1 = q * (Scalar(0.25) * t4);
+    qpp2 = q * (Scalar(7) * t5 / Scalar(60));
+  }
+};
+
+// One covariance step (see above, constants for its length in `cs`) with J at the velocity v (speed |v|
+// and its inverse given, inverse 0 for "at rest"). Powers of J stay in the algebra {I, v v^T}:
+// J^2 = alpha^2 I + g2 v v^T, J^3 = alpha^3 I + g3 v v^T, so the third-order transition matrix
+//   B = dt I + dt^2/2 J + dt^3/6 J^2,  C = I + dt J + dt^2/2 J^2 + dt^3/6 J^3
+// and the second-order noise integral (Phi(tau) = [I, int e^{J s} ds; 0, e^{J tau}], J constant)
+//   Qvv = q (dt I + dt^2 J + 2/3 dt^3 J^2),  Qpv = q (dt^2/2 I + dt^3/2 J + 7/24 dt^4 J^2),
+//   Qpp = q (dt^3/3 I + dt^4/4 J + 7/60 dt^5 J^2)
+// are all "scalar I + scalar v v^T" and cost a few scalar operations. Exactly symmetric: pp and vv come
+// out symmetric and vp equal to pv^T, bit for bit (every entry is the mirror formula with its operands
+// commuted).
+template <typename Scalar, int L>
+inline void covariance_block_step(Scalar k, const LaneVec<Scalar, L>& v, Scalar speed, Scalar inv_speed,
+                                  const CovarianceStepConstants<Scalar>& cs, BallCovarianceBlocks<Scalar, L>& c) noexcept {
+  using V = LaneVec<Scalar, L>;
+  const Scalar alpha = -k * speed, beta = -k * inv_speed;
+  const Scalar aa = alpha * alpha;
+  const Scalar g2 = Scalar(2) * alpha * beta + beta * beta * (speed * speed);  // J^2 = aa I + g2 v v^T
+  const Scalar g3 = alpha * g2 + aa * beta + beta * g2 * (speed * speed);      // J^3 = aa alpha I + g3 v v^T
+  const Scalar b0 = cs.d1 + cs.d2 * alpha + cs.d3 * aa, b1 = cs.d2 * beta + cs.d3 * g2;
+  const Scalar c0 = Scalar(1) + cs.d1 * alpha + cs.d2 * aa + cs.d3 * (aa * alpha);
+  const Scalar c1 = cs.d1 * beta + cs.d2 * g2 + cs.d3 * g3;
+  const Scalar qvv_i = cs.qvv0 + cs.qvv1 * alpha + cs.qvv2 * aa, qvv_r = cs.qvv1 * beta + cs.qvv2 * g2;
+  const Scalar qpv_i = cs.qpv0 + cs.qpv1 * alpha + cs.qpv2 * aa, qpv_r = cs.qpv1 * beta + cs.qpv2 * g2;
+  const Scalar qpp_i = cs.qpp0 + cs.qpp1 * alpha + cs.qpp2 * aa, qpp_r = cs.qpp1 * beta + cs.qpp2 * g2;
+
+  const Scalar v0 = v(0), v1 = v(1), v2 = v(2);
+  const V w = c.vv.col(0) * v0 + c.vv.col(1) * v1 + c.vv.col(2) * v2;  // Pvv v
+  const V u = c.pv.col(0) * v0 + c.pv.col(1) * v1 + c.pv.col(2) * v2;  // Ppv v
+  const Scalar vw = dot3<Scalar, L>(v, w);
+  const V t = u + b0 * w;                                        // M v without its rank-1 part, M = Ppv + B Pvv
+  const V hm = c1 * t + (c1 * (b1 * vw) + qpv_r) * v;            // c1 M v (+ the rank-1 part of Qpv)
+  const V y = b1 * t + (b1 * (Scalar(0.5) * b1 * vw) + Scalar(0.5) * qpp_r) * v;
+  const V z = (c0 * c1) * w + (Scalar(0.5) * c1 * c1 * vw + Scalar(0.5) * qvv_r) * v;
+  const V gv = (c0 * b1) * v;
+  const Scalar b00 = b0 * b0, c00 = c0 * c0, c0b0 = c0 * b0;
+  // Column j of each block, in place (column j of the new blocks reads only column j of the old ones and
+  // the vectors above), written out for j = 0, 1, 2; the Qd identity parts are added on the diagonal.
+  //   Ppp' = Ppp + b0 (Ppv + Pvp) + b0^2 Pvv + v y^T + y v^T + qpp_i I
+  //   Ppv' = c0 Ppv + c0 b0 Pvv + (c0 b1 v) w^T + hm v^T + qpv_i I,   Pvp' = Ppv'^T
+  //   Pvv' = c0^2 Pvv + z v^T + v z^T + qvv_i I
+  {  // column 0
+    const V cvv = c0b0 * c.vv.col(0);
+    V pp = c.pp.col(0) + b0 * (c.pv.col(0) + c.vp.col(0)) + b00 * c.vv.col(0) + (v * y(0) + y * v(0));
+    V pv = c0 * c.pv.col(0) + cvv + gv * w(0) + hm * v(0);
+    V vp = c0 * c.vp.col(0) + cvv + w * gv(0) + v * hm(0);
+    V vv = c00 * c.vv.col(0) + (z * v(0) + v * z(0));
+    pp(0) += qpp_i;
+    pv(0) += qpv_i;
+    vp(0) += qpv_i;
+    vv(0) += qvv_i;
+    c.pp.col(0) = pp;
+    c.pv.col(0) = pv;
+    c.vp.col(0) = vp;
+    c.vv.col(0) = vv;
+  }
+  {  // column 1
+    const V cvv = c0b0 * c.vv.col(1);
+    V pp = c.pp.col(1) + b0 * (c.pv.col(1) + c.vp.col(1)) + b00 * c.vv.col(1) + (v * y(1) + y * v(1));
+    V pv = c0 * c.pv.col(1) + cvv + gv * w(1) + hm * v(1);
+    V vp = c0 * c.vp.col(1) + cvv + w * gv(1) + v * hm(1);
+    V vv = c00 * c.vv.col(1) + (z * v(1) + v * z(1));
+    pp(1) += qpp_i;
+    pv(1) += qpv_i;
+    vp(1) += qpv_i;
+    vv(1) += qvv_i;
+    c.pp.col(1) = pp;
+    c.pv.col(1) = pv;
+    c.vp.col(1) = vp;
+    c.vv.col(1) = vv;
+  }
+  {  // column 2
+    const V cvv = c0b0 * c.vv.col(2);
+    V pp = c.pp.col(2) + b0 * (c.pv.col(2) + c.vp.col(2)) + b00 * c.vv.col(2) + (v * y(2) + y * v(2));
+    V pv = c0 * c.pv.col(2) + cvv + gv * w(2) + hm * v(2);
+    V vp = c0 * c.vp.col(2) + cvv + w * gv(2) + v * hm(2);
+    V vv = c00 * c.vv.col(2) + (z * v(2) + v * z(2));
+    pp(2) += qpp_i;
+    pv(2) += qpv_i;
+    vp(2) += qpv_i;
+    vv(2) += qvv_i;
+    c.pp.col(2) = pp;
+    c.pv.col(2) = pv;
+    c.vp.col(2) = vp;
+    c.vv.col(2) = vv;
+  }
 }
 
 }  // namespace retro::belief

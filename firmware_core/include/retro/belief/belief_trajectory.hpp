@@ -14,7 +14,7 @@
 
 namespace retro::belief {
 
-inline constexpr int kMaxHorizonSubsteps = 8;  // RK4 substeps per horizon step, at most
+inline constexpr int kMaxHorizonSubsteps = 8;  // mean substeps per horizon step, at most
 
 template <typename Scalar, int T>
 struct BeliefTrajectory {
@@ -50,18 +50,29 @@ enum class PredictionStatus : std::uint8_t {
   return "unknown";
 }
 
-// Predict the belief trajectory from (x, P) at time t_x to t0_s + k dt_s, k = 0..T. Each horizon step
-// uses ceil(dt / horizon_max_substep_s) RK4 substeps, at most kMaxHorizonSubsteps; the gap t0 - t_x at
-// most kMaxSubsteps (of max_substep_s). Work: O(T), no copies of the trajectory.
+// Predict the belief trajectory from (x, P) at time t_x to t0_s + k dt_s, k = 0..T.
+// The gap t0 - t_x is bridged by the tracker's own propagation (RK4 and propagate_covariance, at most
+// kMaxSubsteps substeps of max_substep_s). The horizon itself runs on the horizon kernels of
+// ball_dynamics.hpp: each horizon step is n = ceil(dt / horizon_max_substep_s) (at most
+// kMaxHorizonSubsteps) corrected-midpoint substeps of the mean, h = dt / n, and the covariance is
+// propagated over pairs of substeps (one covariance step of 2h, J frozen at the pair's middle velocity,
+// which is a mean substep's exact start velocity; a final unpaired substep gets a step of h at its own
+// midpoint). A step ending in the middle of a pair takes its position covariance from the cubic Hermite
+// interpolant of the two ends (values Ppp and derivatives dPpp/dt = Ppv + Pvp):
+//   Ppp(mid) = (Ppp_a + Ppp_b)/2 + (2h/8) (D_a - D_b),  D = Ppv + Pvp.
+// Accuracy against independent references: docs/belief.md (Cost). Work: O(T n), no copies of the
+// trajectory. L (lanes of the padded 3-vectors) is a layout choice only: both layouts give the same bits.
 // Failure modes: invalid_argument (non-finite x or P, non-finite t0/dt, dt <= 0, t0 earlier than t_x by
 // more than 1 s): `out` untouched. numerical (the propagation overflowed): every step of `out` is set to
 // the (finite) belief at t0 - or at t_x if that one overflowed - with t0_s and dt_s set: a frozen belief.
-template <typename Scalar, int T>
+template <typename Scalar, int T, int L = kHorizonLanes>
 [[nodiscard]] inline PredictionStatus predict_belief_from_state(const BallTrackerModel<Scalar>& m,
                                                                 const BallState<Scalar>& x0,
                                                                 const BallCovariance<Scalar>& P0, Scalar t_x,
                                                                 Scalar t0_s, Scalar dt_s,
                                                                 BeliefTrajectory<Scalar, T>& out) noexcept {
+  using V = LaneVec<Scalar, L>;
+  using Blocks = BallCovarianceBlocks<Scalar, L>;
   if (!is_finite(t0_s) || !is_finite(dt_s) || !(dt_s > Scalar(0)) || !(t0_s >= t_x - Scalar(1)) ||
       !all_finite(x0) || !all_finite(P0))
     return PredictionStatus::invalid_argument;
@@ -77,20 +88,58 @@ template <typename Scalar, int T>
   int n = detail::substep_count(dt_s, m.settings.horizon_max_substep_s);
   if (n > kMaxHorizonSubsteps) n = kMaxHorizonSubsteps;
   const Scalar h = dt_s / static_cast<Scalar>(n);
-  Vec3<Scalar> p = x.template head<3>();
-  Vec3<Scalar> v = x.template tail<3>();
+  const Scalar h_pair = Scalar(2) * h;
+  const Scalar hermite = h_pair / Scalar(8);
+  const MidpointStepConstants<Scalar> mc(h);
+  const CovarianceStepConstants<Scalar> cs_pair(h_pair, q), cs_single(h, q);
+  V g = V::Zero(), p = V::Zero(), v = V::Zero();
+  g.template head<3>() = m.ball.gravity_m_s2;
+  p.template head<3>() = x.template head<3>();
+  v.template head<3>() = x.template tail<3>();
+  Blocks c;
+  load_covariance_blocks(P, c);
   out.t0_s = t0_s;
   out.dt_s = dt_s;
-  out.steps[0].mean = p;
-  out.steps[0].covariance = P.template topLeftCorner<3, 3>();
-  for (int s = 1; s <= T; ++s) {
-    for (int i = 0; i < n; ++i) propagate_step(m.ball.gravity_m_s2, k, h, q, p, v, P);
-    Gaussian3<Scalar>& g = out.steps[static_cast<std::size_t>(s)];
-    g.mean = p;
-    g.covariance = P.template topLeftCorner<3, 3>();
+  out.steps[0].mean = p.template head<3>();
+  out.steps[0].covariance = c.pp.template topRows<3>();
+
+  const int total = T * n;  // substeps; the covariance lives on the even ones
+  MidpointStage<Scalar, L> st;
+  Mat<Scalar, L, 3> pp_prev = c.pp, d_prev = c.pv + c.vp;
+  int sub = 0;   // substeps since the last output step
+  int next = 1;  // index of the next output step
+  for (int i = 0; i + 2 <= total; i += 2) {
+    corrected_midpoint_step(g, k, mc, p, v, st);
+    const V p_mid = p, v_mid = v;
+    corrected_midpoint_step(g, k, mc, p, v, st);  // st.speed, st.inv_speed: |v_mid| and its inverse
+    covariance_block_step(k, v_mid, st.speed, st.inv_speed, cs_pair, c);
+    const Mat<Scalar, L, 3> d = c.pv + c.vp;
+    if (++sub == n) {  // an output step in the middle of the pair
+      Gaussian3<Scalar>& o = out.steps[static_cast<std::size_t>(next++)];
+      o.mean = p_mid.template head<3>();
+      const Mat<Scalar, L, 3> pp_mid = Scalar(0.5) * (pp_prev + c.pp) + hermite * (d_prev - d);
+      o.covariance = pp_mid.template topRows<3>();
+      sub = 0;
+    }
+    if (++sub == n) {  // an output step at the end of the pair
+      Gaussian3<Scalar>& o = out.steps[static_cast<std::size_t>(next++)];
+      o.mean = p.template head<3>();
+      o.covariance = c.pp.template topRows<3>();
+      sub = 0;
+    }
+    pp_prev = c.pp;
+    d_prev = d;
+  }
+  if (total % 2 != 0) {  // the last substep has no partner: a covariance step of h at its midpoint
+    corrected_midpoint_step(g, k, mc, p, v, st);
+    const Scalar inv = st.speed_mid > Scalar(1e-9) ? Scalar(1) / st.speed_mid : Scalar(0);
+    covariance_block_step(k, st.v_mid, st.speed_mid, inv, cs_single, c);
+    Gaussian3<Scalar>& o = out.steps[static_cast<std::size_t>(T)];
+    o.mean = p.template head<3>();
+    o.covariance = c.pp.template topRows<3>();
   }
   // Finite at the end iff finite throughout (each step feeds the next; overflow propagates to inf/NaN).
-  if (!all_finite(p) || !all_finite(v) || !all_finite(P)) {
+  if (!all_finite(p) || !all_finite(v) || !blocks_finite(c)) {
     const Gaussian3<Scalar> frozen = out.steps[0];
     for (int s = 1; s <= T; ++s) out.steps[static_cast<std::size_t>(s)] = frozen;
     return PredictionStatus::numerical;
@@ -99,12 +148,12 @@ template <typename Scalar, int T>
 }
 
 // Predict from the tracker (state tracking only).
-template <typename Scalar, int T>
+template <typename Scalar, int T, int L = kHorizonLanes>
 [[nodiscard]] inline PredictionStatus predict_belief(const BallTrackerModel<Scalar>& m, const BallTrackerData<Scalar>& d,
                                                      Scalar t0_s, Scalar dt_s,
                                                      BeliefTrajectory<Scalar, T>& out) noexcept {
   if (d.state != TrackState::tracking) return PredictionStatus::no_track;
-  return predict_belief_from_state(m, d.x, d.P, d.t_s, t0_s, dt_s, out);
+  return predict_belief_from_state<Scalar, T, L>(m, d.x, d.P, d.t_s, t0_s, dt_s, out);
 }
 
 // A plane n . p = offset (n need not be unit length; it is normalised).
