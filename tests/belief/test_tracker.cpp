@@ -473,9 +473,9 @@ TEST(BeliefTrajectory, HorizonMatchesIndependentReferencesMeanAndCovariance) {
       std::printf("horizon dt %.3f s q %.2g: worst mean error %.3g m (RK4 per substep %.3g m), covariance "
                   "relative %.3g (%.3g), KL %.3g (%.3g)\n",
                   dt, q, now.mean_m, before.mean_m, now.cov_rel, before.cov_rel, now.cov_kl, before.cov_kl);
-      // Measured (docs/belief.md): mean <= 0.67 um, covariance relative <= 9.4e-6, KL <= 1.7e-10; the
-      // bounds leave a factor of about 3 to 5. The camera noise is 3 mm.
-      EXPECT_LT(now.mean_m, 2e-6) << dt;
+      // Measured (docs/belief.md): mean <= 5.4 um (2.5 s at up to 25 m/s), covariance relative <= 1.6e-5,
+      // KL <= 3.5e-10; the bounds leave a factor of about 3. The camera noise is 3 mm.
+      EXPECT_LT(now.mean_m, 1.5e-5) << dt;
       EXPECT_LT(now.cov_rel, 5e-5) << dt;
       EXPECT_LT(now.cov_kl, 1e-9) << dt;
       if (q > 0.0) {
@@ -609,7 +609,10 @@ TEST(Intercept, WorkspaceDepthAndCriteria) {
   m.ball.air_density_kg_m3 = 0.0;
   Data d;
   d.state = rb::TrackState::tracking;
-  d.x << 3.0, 0.0, 0.333, -6.0, 0.0, 0.0;
+  // x0 is 1 mm past 3 m so that the line's two passes through mid-shell (x = +-0.55, mirror images about
+  // the shoulder) are not an exact tie on the 5 ms grid (the first is 2 mm deeper): otherwise `deepest`
+  // would be decided by the last bits of the predicted means.
+  d.x << 3.001, 0.0, 0.333, -6.0, 0.0, 0.0;
   m.ball.gravity_m_s2.setZero();  // straight line: depth along x is piecewise linear, easy to check
   s.workspace.min_height_m = -10.0;  // only the shell matters on this line
   d.P = rb::BallCovariance<double>::Identity() * 1e-6;

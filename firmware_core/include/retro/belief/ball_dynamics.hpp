@@ -352,48 +352,27 @@ inline void covariance_block_step(Scalar k, const LaneVec<Scalar, L>& v, Scalar 
   //   Pvv' = c0^2 Pvv + z v^T + v z^T + qvv_i I
   {  // column 0
     const V cvv = c0b0 * c.vv.col(0);
-    V pp = c.pp.col(0) + b0 * (c.pv.col(0) + c.vp.col(0)) + b00 * c.vv.col(0) + (v * y(0) + y * v(0));
-    V pv = c0 * c.pv.col(0) + cvv + gv * w(0) + hm * v(0);
-    V vp = c0 * c.vp.col(0) + cvv + w * gv(0) + v * hm(0);
-    V vv = c00 * c.vv.col(0) + (z * v(0) + v * z(0));
-    pp(0) += qpp_i;
-    pv(0) += qpv_i;
-    vp(0) += qpv_i;
-    vv(0) += qvv_i;
-    c.pp.col(0) = pp;
-    c.pv.col(0) = pv;
-    c.vp.col(0) = vp;
-    c.vv.col(0) = vv;
+    const V e = V::Unit(0);
+    c.pp.col(0) = c.pp.col(0) + b0 * (c.pv.col(0) + c.vp.col(0)) + b00 * c.vv.col(0) + (v * y(0) + y * v(0)) + qpp_i * e;
+    c.pv.col(0) = c0 * c.pv.col(0) + cvv + gv * w(0) + hm * v(0) + qpv_i * e;
+    c.vp.col(0) = c0 * c.vp.col(0) + cvv + w * gv(0) + v * hm(0) + qpv_i * e;
+    c.vv.col(0) = c00 * c.vv.col(0) + (z * v(0) + v * z(0)) + qvv_i * e;
   }
   {  // column 1
     const V cvv = c0b0 * c.vv.col(1);
-    V pp = c.pp.col(1) + b0 * (c.pv.col(1) + c.vp.col(1)) + b00 * c.vv.col(1) + (v * y(1) + y * v(1));
-    V pv = c0 * c.pv.col(1) + cvv + gv * w(1) + hm * v(1);
-    V vp = c0 * c.vp.col(1) + cvv + w * gv(1) + v * hm(1);
-    V vv = c00 * c.vv.col(1) + (z * v(1) + v * z(1));
-    pp(1) += qpp_i;
-    pv(1) += qpv_i;
-    vp(1) += qpv_i;
-    vv(1) += qvv_i;
-    c.pp.col(1) = pp;
-    c.pv.col(1) = pv;
-    c.vp.col(1) = vp;
-    c.vv.col(1) = vv;
+    const V e = V::Unit(1);
+    c.pp.col(1) = c.pp.col(1) + b0 * (c.pv.col(1) + c.vp.col(1)) + b00 * c.vv.col(1) + (v * y(1) + y * v(1)) + qpp_i * e;
+    c.pv.col(1) = c0 * c.pv.col(1) + cvv + gv * w(1) + hm * v(1) + qpv_i * e;
+    c.vp.col(1) = c0 * c.vp.col(1) + cvv + w * gv(1) + v * hm(1) + qpv_i * e;
+    c.vv.col(1) = c00 * c.vv.col(1) + (z * v(1) + v * z(1)) + qvv_i * e;
   }
   {  // column 2
     const V cvv = c0b0 * c.vv.col(2);
-    V pp = c.pp.col(2) + b0 * (c.pv.col(2) + c.vp.col(2)) + b00 * c.vv.col(2) + (v * y(2) + y * v(2));
-    V pv = c0 * c.pv.col(2) + cvv + gv * w(2) + hm * v(2);
-    V vp = c0 * c.vp.col(2) + cvv + w * gv(2) + v * hm(2);
-    V vv = c00 * c.vv.col(2) + (z * v(2) + v * z(2));
-    pp(2) += qpp_i;
-    pv(2) += qpv_i;
-    vp(2) += qpv_i;
-    vv(2) += qvv_i;
-    c.pp.col(2) = pp;
-    c.pv.col(2) = pv;
-    c.vp.col(2) = vp;
-    c.vv.col(2) = vv;
+    const V e = V::Unit(2);
+    c.pp.col(2) = c.pp.col(2) + b0 * (c.pv.col(2) + c.vp.col(2)) + b00 * c.vv.col(2) + (v * y(2) + y * v(2)) + qpp_i * e;
+    c.pv.col(2) = c0 * c.pv.col(2) + cvv + gv * w(2) + hm * v(2) + qpv_i * e;
+    c.vp.col(2) = c0 * c.vp.col(2) + cvv + w * gv(2) + v * hm(2) + qpv_i * e;
+    c.vv.col(2) = c00 * c.vv.col(2) + (z * v(2) + v * z(2)) + qvv_i * e;
   }
 }
 

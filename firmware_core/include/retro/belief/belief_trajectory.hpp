@@ -53,13 +53,13 @@ enum class PredictionStatus : std::uint8_t {
 // Predict the belief trajectory from (x, P) at time t_x to t0_s + k dt_s, k = 0..T.
 // The gap t0 - t_x is bridged by the tracker's own propagation (RK4 and propagate_covariance, at most
 // kMaxSubsteps substeps of max_substep_s). The horizon itself runs on the horizon kernels of
-// ball_dynamics.hpp: each horizon step is n = ceil(dt / horizon_max_substep_s) (at most
-// kMaxHorizonSubsteps) corrected-midpoint substeps of the mean, h = dt / n, and the covariance is
-// propagated over pairs of substeps (one covariance step of 2h, J frozen at the pair's middle velocity,
-// which is a mean substep's exact start velocity; a final unpaired substep gets a step of h at its own
-// midpoint). A step ending in the middle of a pair takes its position covariance from the cubic Hermite
-// interpolant of the two ends (values Ppp and derivatives dPpp/dt = Ppv + Pvp):
-//   Ppp(mid) = (Ppp_a + Ppp_b)/2 + (2h/8) (D_a - D_b),  D = Ppv + Pvp.
+// ball_dynamics.hpp: each horizon step has n = ceil(dt / horizon_max_substep_s) substeps (at most
+// kMaxHorizonSubsteps), h = dt / n, and the state is propagated over pairs of substeps: one
+// corrected-midpoint step of 2h for the mean and one covariance step of 2h with J at the pair's
+// middle (the midpoint stage's velocity); a final unpaired substep gets steps of h. A horizon step that
+// ends in the middle of a pair takes the cubic Hermite interpolant of the pair's ends (values and
+// derivatives: p and v for the mean, Ppp and dPpp/dt = Ppv + Pvp for the position covariance):
+//   x(mid) = (x_a + x_b)/2 + (2h/8) (x'_a - x'_b).
 // Accuracy against independent references: docs/belief.md (Cost). Work: O(T n), no copies of the
 // trajectory. L (lanes of the padded 3-vectors) is a layout choice only: both layouts give the same bits.
 // Failure modes: invalid_argument (non-finite x or P, non-finite t0/dt, dt <= 0, t0 earlier than t_x by
@@ -90,7 +90,7 @@ template <typename Scalar, int T, int L = kHorizonLanes>
   const Scalar h = dt_s / static_cast<Scalar>(n);
   const Scalar h_pair = Scalar(2) * h;
   const Scalar hermite = h_pair / Scalar(8);
-  const MidpointStepConstants<Scalar> mc(h);
+  const MidpointStepConstants<Scalar> mc_pair(h_pair), mc_single(h);
   const CovarianceStepConstants<Scalar> cs_pair(h_pair, q), cs_single(h, q);
   V g = V::Zero(), p = V::Zero(), v = V::Zero();
   g.template head<3>() = m.ball.gravity_m_s2;
@@ -103,21 +103,22 @@ template <typename Scalar, int T, int L = kHorizonLanes>
   out.steps[0].mean = p.template head<3>();
   out.steps[0].covariance = c.pp.template topRows<3>();
 
-  const int total = T * n;  // substeps; the covariance lives on the even ones
+  const int total = T * n;  // substeps; the state is propagated over pairs of them
   MidpointStage<Scalar, L> st;
   Mat<Scalar, L, 3> pp_prev = c.pp, d_prev = c.pv + c.vp;
   int sub = 0;   // substeps since the last output step
   int next = 1;  // index of the next output step
   for (int i = 0; i + 2 <= total; i += 2) {
-    corrected_midpoint_step(g, k, mc, p, v, st);
-    const V p_mid = p, v_mid = v;
-    corrected_midpoint_step(g, k, mc, p, v, st);  // st.speed, st.inv_speed: |v_mid| and its inverse
-    covariance_block_step(k, v_mid, st.speed, st.inv_speed, cs_pair, c);
+    const V p_prev = p, v_prev = v;
+    corrected_midpoint_step(g, k, mc_pair, p, v, st);
+    const Scalar inv_mid = st.speed_mid > Scalar(1e-9) ? Scalar(1) / st.speed_mid : Scalar(0);
+    covariance_block_step(k, st.v_mid, st.speed_mid, inv_mid, cs_pair, c);
     const Mat<Scalar, L, 3> d = c.pv + c.vp;
-    if (++sub == n) {  // an output step in the middle of the pair
+    if (++sub == n) {  // an output step in the middle of the pair: cubic Hermite of both ends
       Gaussian3<Scalar>& o = out.steps[static_cast<std::size_t>(next++)];
-      o.mean = p_mid.template head<3>();
+      const V p_mid = Scalar(0.5) * (p_prev + p) + hermite * (v_prev - v);
       const Mat<Scalar, L, 3> pp_mid = Scalar(0.5) * (pp_prev + c.pp) + hermite * (d_prev - d);
+      o.mean = p_mid.template head<3>();
       o.covariance = pp_mid.template topRows<3>();
       sub = 0;
     }
@@ -130,10 +131,10 @@ template <typename Scalar, int T, int L = kHorizonLanes>
     pp_prev = c.pp;
     d_prev = d;
   }
-  if (total % 2 != 0) {  // the last substep has no partner: a covariance step of h at its midpoint
-    corrected_midpoint_step(g, k, mc, p, v, st);
-    const Scalar inv = st.speed_mid > Scalar(1e-9) ? Scalar(1) / st.speed_mid : Scalar(0);
-    covariance_block_step(k, st.v_mid, st.speed_mid, inv, cs_single, c);
+  if (total % 2 != 0) {  // the last substep has no partner: a step of h, J at its midpoint
+    corrected_midpoint_step(g, k, mc_single, p, v, st);
+    const Scalar inv_mid = st.speed_mid > Scalar(1e-9) ? Scalar(1) / st.speed_mid : Scalar(0);
+    covariance_block_step(k, st.v_mid, st.speed_mid, inv_mid, cs_single, c);
     Gaussian3<Scalar>& o = out.steps[static_cast<std::size_t>(T)];
     o.mean = p.template head<3>();
     o.covariance = c.pp.template topRows<3>();
