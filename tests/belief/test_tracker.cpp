@@ -473,9 +473,9 @@ TEST(BeliefTrajectory, HorizonMatchesIndependentReferencesMeanAndCovariance) {
       std::printf("horizon dt %.3f s q %.2g: worst mean error %.3g m (RK4 per substep %.3g m), covariance "
                   "relative %.3g (%.3g), KL %.3g (%.3g)\n",
                   dt, q, now.mean_m, before.mean_m, now.cov_rel, before.cov_rel, now.cov_kl, before.cov_kl);
-      // Measured (docs/belief.md): mean <= 5.4 um (2.5 s at up to 25 m/s), covariance relative <= 1.6e-5,
+      // Measured (docs/belief.md): mean <= 38 nm (2.5 s at up to 25 m/s), covariance relative <= 1.6e-5,
       // KL <= 3.5e-10; the bounds leave a factor of about 3. The camera noise is 3 mm.
-      EXPECT_LT(now.mean_m, 1.5e-5) << dt;
+      EXPECT_LT(now.mean_m, 1.5e-7) << dt;
       EXPECT_LT(now.cov_rel, 5e-5) << dt;
       EXPECT_LT(now.cov_kl, 1e-9) << dt;
       if (q > 0.0) {

@@ -177,14 +177,19 @@ inline void propagate_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Scalar q_m
 // Horizon kernels (used by predict_belief, belief_trajectory.hpp). The tracker keeps the RK4 functions
 // above; the horizon, which runs T (100) steps per call, uses cheaper kernels of comparable accuracy:
 //
-// Mean: a midpoint step with the leading error terms removed analytically ("corrected midpoint"),
+// Mean: a midpoint step with its local error terms up to h^4 added analytically ("corrected midpoint"),
 //   a1 = f(v), vm = v + h/2 a1, am = f(vm),
-//   p += h v + h^2/6 (a1 + 2 am) + h^4/24 J^2 a1,
-//   v += h am + h^3/6 J^2 a1 + h^3/24 f''(a1, a1),
-// with f(v) = g - k|v| v, J = f'(v) at the step start and f''(v)[a, a] = -k (2 s' a + (|a|^2 - s'^2)/|v| v),
-// s' = v.a/|v|. Plain midpoint has the local velocity error h^3 (J^2 f / 6 + f''(f, f) / 24); both terms
-// are added, so the method is third order (two square roots and one division per step, against RK4's
-// four square roots). Measured against the adaptive reference integrator (docs/belief.md, Cost).
+//   v += h am + h^3/6 J^2 a1 + h^3/24 f''(a1, a1) + h^4 e4,
+//   p += h v + h^2/6 (a1 + 2 am) + h^4/24 J^2 a1 + h^5 e5,
+//   e4 = f'''/48 + f''(J a1, a1)/8 + J (f''(a1, a1) + J^2 a1)/24,
+//   e5 = f'''/720 + f''(J a1, a1)/40 + J (f''(a1, a1) + J^2 a1)/120,
+// with f(v) = g - k|v| v and its derivatives at the step start (s = |v|, s' = v.a/s, m = (|a|^2 - s'^2)/s):
+//   J a = -k (s a + s' v),  f''(v)[a, b] = -k ((v.a/s) b + (v.b/s) a + ((a.b) - (v.a)(v.b)/s^2)/s v),
+//   f'''(v)[a, a, a] = -3 k m (a - (s'/s) v).
+// These are the differences between the exact Taylor series of the flow (v'''' = f''' + 3 f''(J f, f)
+// + J f''(f, f) + J^3 f) and that of the midpoint step, so the method is fourth order, with two square
+// roots and one division per step against RK4's four square roots. Measured against the adaptive
+// reference integrator in docs/belief.md (Cost).
 //
 // Covariance: the blocks of P in padded 3x3 form (columns are kHorizonLanes long: one SIMD packet when
 // Eigen vectorises, plain 3-vectors otherwise; both layouts give the same bits), with Ppv and
@@ -243,9 +248,11 @@ template <typename Scalar, int L>
 template <typename Scalar>
 struct MidpointStepConstants {
   Scalar h = Scalar(0), half_h = Scalar(0), h2_6 = Scalar(0), h3_6 = Scalar(0), h3_24 = Scalar(0), h4_24 = Scalar(0);
+  Scalar h4 = Scalar(0), h5 = Scalar(0);
   explicit MidpointStepConstants(Scalar h_s) noexcept
       : h(h_s), half_h(Scalar(0.5) * h_s), h2_6(h_s * h_s / Scalar(6)), h3_6(h_s * h_s * h_s / Scalar(6)),
-        h3_24(h_s * h_s * h_s / Scalar(24)), h4_24(h_s * h_s * h_s * h_s / Scalar(24)) {}
+        h3_24(h_s * h_s * h_s / Scalar(24)), h4_24(h_s * h_s * h_s * h_s / Scalar(24)), h4(h_s * h_s * h_s * h_s),
+        h5(h_s * h_s * h_s * h_s * h_s) {}
 };
 
 // What one mean step leaves for the covariance: the speed at the step start and its inverse (0 below
@@ -270,18 +277,26 @@ inline void corrected_midpoint_step(const LaneVec<Scalar, L>& g, Scalar k, const
   st.v_mid = v + c.half_h * a1;
   st.speed_mid = sqrt(dot3<Scalar, L>(st.v_mid, st.v_mid));
   const V am = g - (k * st.speed_mid) * st.v_mid;
-  V jja = V::Zero(), f2 = V::Zero();  // J^2 a1 and f''(a1, a1); zero at rest
+  V jja = V::Zero(), f2 = V::Zero(), e4 = V::Zero(), e5 = V::Zero();  // zero at rest
   st.inv_speed = Scalar(0);
   if (s1 > Scalar(1e-9)) {
     const Scalar r1 = Scalar(1) / s1;
     st.inv_speed = r1;
     const Scalar sdot = r1 * dot3<Scalar, L>(v, a1);  // d|v|/dt
     const V ja = (-k) * (s1 * a1 + sdot * v);          // J a1 = v''
-    jja = (-k) * (s1 * ja + (r1 * dot3<Scalar, L>(v, ja)) * v);
-    f2 = (-k) * ((Scalar(2) * sdot) * a1 + (r1 * (dot3<Scalar, L>(a1, a1) - sdot * sdot)) * v);
+    const Scalar rvja = r1 * dot3<Scalar, L>(v, ja);
+    jja = (-k) * (s1 * ja + rvja * v);  // J^2 a1
+    const Scalar mq = r1 * (dot3<Scalar, L>(a1, a1) - sdot * sdot);
+    f2 = (-k) * ((Scalar(2) * sdot) * a1 + mq * v);                // f''(a1, a1)
+    const V f3 = (Scalar(-3) * k * mq) * (a1 - (r1 * sdot) * v);  // f'''(a1, a1, a1)
+    const V fja = (-k) * (rvja * a1 + sdot * ja + (r1 * (dot3<Scalar, L>(ja, a1) - rvja * sdot)) * v);  // f''(J a1, a1)
+    const V x = f2 + jja;
+    const V jx = (-k) * (s1 * x + (r1 * dot3<Scalar, L>(v, x)) * v);  // J f''(a1, a1) + J^3 a1
+    e4 = (Scalar(1) / Scalar(48)) * f3 + Scalar(0.125) * fja + (Scalar(1) / Scalar(24)) * jx;
+    e5 = (Scalar(1) / Scalar(720)) * f3 + Scalar(0.025) * fja + (Scalar(1) / Scalar(120)) * jx;
   }
-  p += c.h * v + c.h2_6 * (a1 + Scalar(2) * am) + c.h4_24 * jja;
-  v += c.h * am + c.h3_6 * jja + c.h3_24 * f2;
+  p += c.h * v + c.h2_6 * (a1 + Scalar(2) * am) + c.h4_24 * jja + c.h5 * e5;
+  v += c.h * am + c.h3_6 * jja + c.h3_24 * f2 + c.h4 * e4;
 }
 
 // Per-horizon constants of a covariance step of length dt > 0 with noise density q >= 0: the powers of
