@@ -215,6 +215,78 @@ inline CommandLimitStatus clamp_position_command(const CommandLimits<Scalar>& l,
   return st;
 }
 
+// Time constant (s) of the braking that replaces a non-finite acceleration request: the speed decays
+// as exp(-t / 25 ms) once below qdd_max x 25 ms, and at the acceleration limit above that.
+inline constexpr double kBrakeTimeConstant_s = 0.025;
+
+// Make a joint ACCELERATION request admissible and integrate it exactly over one period (constant
+// acceleration: q' = q + dt qd + dt^2/2 a, qd' = qd + dt a). `prev` is advanced to the new commanded state
+// and q_out = prev.q. Cascade per joint: jerk, acceleration, velocity (including the stopping-distance
+// bound toward each position limit), position. Unlike clamp_position_command, which sees a position only
+// and so turns any mismatch into an acceleration of mismatch / dt^2, this one is given the acceleration
+// itself: a consistent request passes through unchanged and a clamp never chases (no bang-bang).
+// Failures: non_finite_input -> the request is replaced by the damped deceleration to standstill,
+// -qd / kBrakeTimeConstant_s, under the jerk and acceleration limits (a deadbeat -qd/dt would overshoot
+// zero speed under the jerk limit and chatter around it); invalid_limits or dt_s <= 0 / non-finite, or a non-finite prev
+// -> prev unchanged, q_out = prev.q (or zero if prev.q is itself non-finite).
+template <typename Scalar>
+inline CommandLimitStatus clamp_acceleration_command(const CommandLimits<Scalar>& l, Scalar dt_s,
+                                                     const Vec<Scalar, kLimitJoints>& qdd_request,
+                                                     CommandState<Scalar>& prev, Vec<Scalar, kLimitJoints>& q_out) noexcept {
+  if (!is_finite(dt_s) || !(dt_s > Scalar(0)) || !validate(l) || !all_finite(prev.q) || !all_finite(prev.qd) ||
+      !all_finite(prev.qdd)) {
+    q_out = all_finite(prev.q) ? prev.q : Vec<Scalar, kLimitJoints>::Zero();
+    return CommandLimitStatus::invalid_limits;
+  }
+  const bool finite_request = all_finite(qdd_request);
+  bool clamped = false;
+  for (int i = 0; i < kLimitJoints; ++i) {
+    const Scalar want = finite_request ? qdd_request(i) : -prev.qd(i) / Scalar(kBrakeTimeConstant_s);
+    // jerk, then acceleration
+    const Scalar step = l.jerk_max(i) * dt_s;
+    Scalar a = detail::clamp_scalar(want, prev.qdd(i) - step, prev.qdd(i) + step);
+    a = detail::clamp_scalar(a, -l.qdd_max(i), l.qdd_max(i));
+    // velocity magnitude and the stopping distance to each position limit
+    const Scalar up = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (l.q_max(i) - prev.q(i)));
+    const Scalar dn = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (prev.q(i) - l.q_min(i)));
+    const Scalar hi = up < l.qd_max(i) ? up : l.qd_max(i);
+    const Scalar lo = dn < l.qd_max(i) ? -dn : -l.qd_max(i);
+    // Approach a velocity bound with the acceleration already ramping down at the jerk limit, so the bound
+    // is met without a jerk jump: a is at most the root of a^2 / (2 J) + a dt = (speed left to the
+    // bound). That keeps a dt below the speed left (the bound is never crossed within a tick), and the
+    // next tick's root is at least a - J dt (reachable under the jerk limit), so once inside it stays so.
+    const Scalar a_up = -step + detail::safe_sqrt(step * step + Scalar(2) * l.jerk_max(i) * (hi - prev.qd(i)));
+    const Scalar a_dn = step - detail::safe_sqrt(step * step + Scalar(2) * l.jerk_max(i) * (prev.qd(i) - lo));
+    if (a > a_up) a = a_up > prev.qdd(i) - step ? a_up : prev.qdd(i) - step;
+    if (a < a_dn) a = a_dn < prev.qdd(i) + step ? a_dn : prev.qdd(i) + step;
+    bool active = a != want;
+    const Scalar qd_free = prev.qd(i) + a * dt_s;
+    Scalar qd = detail::clamp_scalar(qd_free, lo, hi);
+    if (qd != qd_free) {
+      active = true;
+      a = (qd - prev.qd(i)) / dt_s;
+    }
+    // position: inside [q_min, q_max]; a joint that starts outside may only move back inward, and a
+    // joint that reaches a bound stops there
+    const Scalar q_lo = prev.q(i) < l.q_min(i) ? prev.q(i) : l.q_min(i);
+    const Scalar q_hi = prev.q(i) > l.q_max(i) ? prev.q(i) : l.q_max(i);
+    const Scalar q_free = prev.q(i) + dt_s * (prev.qd(i) + Scalar(0.5) * dt_s * a);
+    const Scalar q = detail::clamp_scalar(q_free, q_lo, q_hi);
+    if (q != q_free) {
+      active = true;
+      qd = Scalar(0);
+      a = -prev.qd(i) / dt_s;
+    }
+    if (active) clamped = true;
+    prev.q(i) = q;
+    prev.qd(i) = qd;
+    prev.qdd(i) = a;
+    q_out(i) = q;
+  }
+  if (!finite_request) return CommandLimitStatus::non_finite_input;
+  return clamped ? CommandLimitStatus::clamped : CommandLimitStatus::ok;
+}
+
 // Make a TORQUE request admissible: rate first (against tau_prev, the torque sent last tick), then
 // magnitude. Failures: non_finite_input -> tau_out = the previous torque moved toward zero at the rate
 // limit (or zero if tau_prev is itself non-finite); invalid_limits -> tau_out = tau_prev (or zero if not
