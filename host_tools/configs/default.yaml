@@ -30,6 +30,8 @@ controller:
   ball_stale_s: 0.2             # s: no camera frame for this long while planning/executing -> safe stop
   joint_jump_rad: 0.01          # rad: a joint moving more than this + max_joint_speed_rad_s * dt between
   max_joint_speed_rad_s: 3.0    #   two samples is an encoder jump -> safe stop (joint_state_jump)
+  reference_bandwidth_rad_s: 20 # rad/s: the commanded state converges to a joint reference (hold, retreat) critically damped at this bandwidth
+  torque_rate_jerk_share: 0.5   # torque interface: rate of M(q) x commanded acceleration <= share x dtau_max, what the torque rate limit can follow (0: off)
   tracking:                     # inner law of the torque interface: qdd = qdd_ref + kp e + kd e'
     kp: [400, 400, 400, 400, 400, 400, 400]   # 1/s^2
     kd: [40, 40, 40, 40, 40, 40, 40]          # 1/s

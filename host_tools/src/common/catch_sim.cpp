@@ -220,6 +220,8 @@ void read_config(Section& top, CatchConfig& c) {
     s.number("ball_stale_s", k.ball_stale_s, 0.0, 10.0);
     s.number("joint_jump_rad", k.joint_jump_rad, 0.0, 10.0);
     s.number("max_joint_speed_rad_s", k.max_joint_speed_rad_s, 0.0, 100.0);
+    s.number("reference_bandwidth_rad_s", k.reference_bandwidth_rad_s, 0.0, 1000.0, true);
+    s.number("torque_rate_jerk_share", k.torque_rate_jerk_share, 0.0, 100.0);
     auto tr = s.sub("tracking");
     tr.vector<7>("kp", k.tracking.kp);
     tr.vector<7>("kd", k.tracking.kd);
@@ -444,6 +446,7 @@ class InstrumentedTask final : public hal::PeriodicTask {
       r.tick_us = us;
       r.q = ps.q;
       r.q_cmd = out.q_cmd;
+      r.cmd = out.value;
       r.tcp = ps.tcp_position_m;
       r.ball = ps.ball_position_m;
       r.ball_phase = static_cast<int>(ps.ball_phase);
@@ -603,11 +606,9 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
   {
     std::ofstream f(tmp);
     if (!f) return path + ": cannot write the trace";
-    f << "t_s,state,tick_us";
-    for (int i = 1; i <= 7; ++i) f << ",q" << i;
-    for (int i = 1; i <= 7; ++i) f << ",q_cmd" << i;
-    f << ",tcp_x,tcp_y,tcp_z,ball_x,ball_y,ball_z,ball_phase,has_intercept,intercept_x,intercept_y,intercept_z,"
-         "intercept_t_s,max_kl\n";
+    const std::vector<std::string> columns = trace_columns(true);
+    for (std::size_t i = 0; i < columns.size(); ++i) f << (i == 0 ? "" : ",") << columns[i];
+    f << '\n';
     if (meta != nullptr) write_trace_meta(f, *meta);  // trace_csv.cpp: comment lines, columns unchanged
     char buf[64];
     auto num = [&](double x) {
@@ -626,6 +627,7 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
       for (int i = 0; i < 3; ++i) num(r.intercept(i));
       num(r.intercept_t_s);
       num(r.max_kl);
+      for (int i = 0; i < 7; ++i) num(r.cmd(i));
       f << '\n';
     }
     if (!f) return path + ": write failed";

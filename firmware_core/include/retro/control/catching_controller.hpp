@@ -30,6 +30,7 @@
 #include "retro/belief/kl_divergence.hpp"
 #include "retro/control/event_log.hpp"
 #include "retro/control/command_limits.hpp"
+#include "retro/control/joint_request.hpp"
 #include "retro/control/controller_types.hpp"
 #include "retro/control/intercept.hpp"
 #include "retro/control/joint_tracking.hpp"
@@ -174,7 +175,16 @@ class CatchingController {
       }
       cmd_.qd.setZero();
       cmd_.qdd.setZero();
+      // The torque rate limit ramps from the previous torque: start from the torque that holds the arm
+      // where it is (gravity at the commanded pose), not from zero, which would let the arm drop for
+      // the tens of milliseconds the ramp takes to reach gravity (40 ms for the shoulder at 1000 N m/s).
       tau_prev_.setZero();
+      if (settings_.command_interface == CommandInterface::torque) {
+        JV g;
+        const JV zero = JV::Zero();
+        rnea(model_, data_, cmd_.q, zero, zero, g);
+        if (all_finite(g)) tau_prev_ = g.cwiseMax(-settings_.limits.tau_max).cwiseMin(settings_.limits.tau_max);
+      }
       hold_q_ = cmd_.q;
       started_ = true;
       last_joint_stamp_s_ = in.joint_stamp_s;
@@ -207,10 +217,10 @@ class CatchingController {
       check_ball_freshness(in);
     }
 
-    JV q_request = cmd_.q;
+    JointRequest<S> req = JointRequest<S>::hold(cmd_.q);
     switch (state_) {
       case ControllerState::idle: {
-        q_request = hold_q_;
+        req = JointRequest<S>::hold(hold_q_);
         if (tracker_.state == belief::TrackState::tracking) {
           state_ = ControllerState::tracking;
           track_start_s_ = in.now_s;
@@ -218,7 +228,7 @@ class CatchingController {
         break;
       }
       case ControllerState::tracking: {
-        q_request = hold_q_;
+        req = JointRequest<S>::hold(hold_q_);
         if (tracker_.state != belief::TrackState::tracking) break;
         if (in.now_s - track_start_s_ > settings_.give_up_after_s) {
           state_ = ControllerState::idle;
@@ -231,7 +241,7 @@ class CatchingController {
         break;
       }
       case ControllerState::planning: {
-        q_request = hold_q_;
+        req = JointRequest<S>::hold(hold_q_);
         ++planning_ticks_;
         ++stats_.planner_iterations;
         const PlannerStatus ps = planner_.iterate(settings_.plan_iterations_per_tick);
@@ -261,30 +271,27 @@ class CatchingController {
         if (in.now_s >= intercept_.time_s - settings_.catch_window_s) state_ = ControllerState::catching;
         if (in.now_s > intercept_.time_s + settings_.catch_window_s) {
           begin_retreat(in.now_s);
-          q_request = cmd_.q;
+          req = retreat_request(in.now_s);
           break;
         }
-        if (!follow_plan(in.now_s, q_request)) enter_fault(FaultReason::plan_invalid);
+        if (!follow_plan(in.now_s, req)) enter_fault(FaultReason::plan_invalid);
         break;
       }
       case ControllerState::retreating: {
-        const S f_raw = (in.now_s + dt - retreat_t0_) / retreat_duration_s_;
-        const S f = f_raw < S(0) ? S(0) : (f_raw > S(1) ? S(1) : f_raw);
-        // quintic in f (Horner): starts at the commanded position, velocity and acceleration of the
-        // retreat's first tick and ends at rest at q_home (begin_retreat has the coefficients)
-        q_request = retreat_c_[0] + f * (retreat_c_[1] + f * (retreat_c_[2] + f * (retreat_c_[3] + f * (retreat_c_[4] + f * retreat_c_[5]))));
-        if (f >= S(1) && (cmd_.q - settings_.q_home).cwiseAbs().maxCoeff() < S(1e-3)) {
+        req = retreat_request(in.now_s);
+        if (in.now_s >= retreat_t0_ + retreat_duration_s_ &&
+            (cmd_.q - settings_.q_home).cwiseAbs().maxCoeff() < S(1e-3)) {
           state_ = ControllerState::finished;
         }
         break;
       }
       case ControllerState::finished:
-        q_request = settings_.q_home;
+        req = JointRequest<S>::hold(settings_.q_home);
         break;
       case ControllerState::safe_stop:
         break;
     }
-    emit(in, q_request, out);
+    emit(in, req, out);
   }
 
  public:
@@ -485,38 +492,55 @@ class CatchingController {
     return is_finite(kl) && kl > S(0) ? kl : S(0);
   }
 
-  // Sample the plan at now_s (the time the commanded state cmd_ belongs to), apply the DDP feedback law
-  // to the commanded state and integrate it over one period into the next commanded position.
-  [[nodiscard]] bool follow_plan(S now_s, JV& q_request) noexcept {
-    const S dt = settings_.control_period_s;
+  // Sample the plan at now_s (the time the commanded state cmd_ belongs to) and apply the DDP feedback
+  // law to the commanded state: the joint request of this tick (joint_request.hpp).
+  [[nodiscard]] bool follow_plan(S now_s, JointRequest<S>& req) noexcept {
     PlanSample<S, NX, NU> s;
     if (!sample_plan(plan_, now_s, s)) return false;
     if (s.phase == PlanPhase::before_start) {
-      q_request = s.q_ref;
-      return all_finite(q_request);
+      req = JointRequest<S>::hold(s.q_ref);
+      return all_finite(s.q_ref);
     }
     if (s.phase == PlanPhase::after_end) {
-      // brake to standstill at half the acceleration limit
-      JV qd_next = cmd_.qd;
+      // brake to standstill, damped (the speed decays at the reference bandwidth, 2w), at most at half
+      // the acceleration limit: a deadbeat -qd/dt would overshoot zero speed under the jerk limit and
+      // chatter around it, and under the torque interface that chatter met the torque rate limit
+      JV a;
       for (int i = 0; i < 7; ++i) {
-        const S dv = S(0.5) * settings_.limits.qdd_max(i) * dt;
-        qd_next(i) = qd_next(i) > dv ? qd_next(i) - dv : (qd_next(i) < -dv ? qd_next(i) + dv : S(0));
+        const S a_max = S(0.5) * settings_.limits.qdd_max(i);
+        const S a_stop = -S(2) * settings_.reference_bandwidth_rad_s * cmd_.qd(i);
+        a(i) = a_stop > a_max ? a_max : (a_stop < -a_max ? -a_max : a_stop);
       }
-      q_request = cmd_.q + dt * qd_next;
-      return all_finite(q_request);
+      req = JointRequest<S>::acceleration(a);
+      return all_finite(a);
     }
     Vec<S, NX> x_cmd = planner_.state_of(cmd_.q, cmd_.qd, Vec3<S>::Zero());
     if constexpr (NX == 13) x_cmd.template segment<3>(10) = s.x_ref.template segment<3>(10);
     Vec<S, NU> u;
     if (!apply_feedback(s, x_cmd, u)) u = s.u_ff;
     if (plan_.form == PlanForm::acceleration) {
-      q_request = cmd_.q + dt * cmd_.qd + (S(0.5) * dt * dt) * u.template head<7>();
+      // the feedback law already closes the loop on the commanded state: ask for its acceleration
+      req = JointRequest<S>::acceleration(u.template head<7>());
     } else if (plan_.form == PlanForm::velocity) {
-      q_request = cmd_.q + dt * u.template head<7>();
+      // u is the joint velocity (its feedback closes the position loop): track that velocity
+      req = JointRequest<S>::reference(cmd_.q, u.template head<7>(), JV::Zero());
     } else {
-      q_request = s.q_ref + dt * s.qd_ref;  // torque plans: follow the planned joint path
+      // torque plans: follow the planned joint path
+      req = JointRequest<S>::reference(s.q_ref, s.qd_ref, JV::Zero());
     }
-    return all_finite(q_request);
+    return all_finite(req.q) && all_finite(req.qd) && all_finite(req.qdd);
+  }
+
+  // The retreat quintic's position, velocity and acceleration at now_s (clamped to its ends).
+  [[nodiscard]] JointRequest<S> retreat_request(S now_s) const noexcept {
+    const S D = retreat_duration_s_;
+    const S f_raw = (now_s - retreat_t0_) / D;
+    const S f = f_raw < S(0) ? S(0) : (f_raw > S(1) ? S(1) : f_raw);
+    const auto& c = retreat_c_;
+    const JV q = c[0] + f * (c[1] + f * (c[2] + f * (c[3] + f * (c[4] + f * c[5]))));
+    const JV qd = (c[1] + f * (S(2) * c[2] + f * (S(3) * c[3] + f * (S(4) * c[4] + f * (S(5) * c[5]))))) / D;
+    const JV qdd = (S(2) * c[2] + f * (S(6) * c[3] + f * (S(12) * c[4] + f * (S(20) * c[5])))) / (D * D);
+    return JointRequest<S>::reference(q, qd, qdd);
   }
 
   // The retreat: a quintic to q_home that starts with the commanded position, velocity and acceleration
@@ -585,19 +609,24 @@ class CatchingController {
   }
 
   // Limit the request, run the inner law, write the output.
-  void emit(const TickInput<S>& in, const JV& q_request, TickOutput<S>& out) noexcept {
+  void emit(const TickInput<S>& in, const JointRequest<S>& req, TickOutput<S>& out) noexcept {
     const S dt = settings_.control_period_s;
     JV q_out;
-    CommandLimitStatus ls;
-    if (state_ == ControllerState::safe_stop) {
-      // decelerate to standstill under the limits (the request is "no request")
-      JV nan_request = JV::Constant(std::numeric_limits<S>::quiet_NaN());
-      ls = clamp_position_command(settings_.limits, dt, nan_request, cmd_, q_out);
-      out.request_quick_stop = true;
-    } else {
-      ls = clamp_position_command(settings_.limits, dt, q_request, cmd_, q_out);
-      out.request_quick_stop = false;
+    // safe stop: decelerate to standstill, damped, under the limits (the braking of a NaN request)
+    const bool stopping = state_ == ControllerState::safe_stop;
+    JV a = stopping ? JV(-cmd_.qd / S(kBrakeTimeConstant_s))
+                    : requested_acceleration(req, settings_.limits, cmd_, settings_.reference_bandwidth_rad_s);
+    out.request_quick_stop = stopping;
+    if (settings_.command_interface == CommandInterface::torque && settings_.torque_rate_jerk_share > S(0)) {
+      // The inner law needs about M(q) x (the change of the commanded acceleration) / dt of torque rate;
+      // a command that asks for more than the torque rate limit allows cannot be followed: the torque
+      // lags, and under the PD the lag grew into an oscillation (a runaway, docs/controller.md). So the
+      // change is scaled to torque_rate_jerk_share of dtau_max, the rest left to the feedback terms.
+      Mat<S, 7, 7> m;
+      if (crba(model_, data_, cmd_.q, m) == model::ModelStatus::ok)
+        (void)scale_for_torque_rate(m, JV(settings_.torque_rate_jerk_share * settings_.limits.dtau_max), dt, cmd_.qdd, a);
     }
+    const CommandLimitStatus ls = clamp_acceleration_command(settings_.limits, dt, a, cmd_, q_out);
     if (ls == CommandLimitStatus::clamped) {
       out.limit_active = true;
       ++stats_.limit_ticks;

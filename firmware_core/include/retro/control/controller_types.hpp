@@ -107,6 +107,15 @@ struct ControllerSettings {
                               .finished();  // rad, the Panda's "ready" pose
   CommandLimits<Scalar> limits = panda_command_limits<Scalar>();
   TrackingGains<Scalar> tracking{};
+  // Bandwidth w of the commanded state's convergence to a joint reference (hold, retreat, a velocity or
+  // torque plan; joint_request.hpp): critically damped, qdd = qdd_ref + w^2 e + 2 w e'. Equal to the
+  // torque interface's inner law (kp = 400 = 20^2), so the commanded state never asks the arm for a
+  // faster motion than the inner law follows.
+  Scalar reference_bandwidth_rad_s = Scalar(20);
+  // Torque interface: the change of the commanded acceleration is scaled so that M(q) x its rate stays
+  // within this share of dtau_max, what the torque rate limit can follow (joint_request.hpp,
+  // scale_for_torque_rate); 0 turns it off.
+  Scalar torque_rate_jerk_share = Scalar(0.5);
 
   // belief and planning
   int min_fused_observations = 3;       // fused camera frames (after the track started) before the first plan
@@ -137,6 +146,8 @@ template <typename Scalar>
   if (!validate(s.limits)) return false;
   if (!(s.control_period_s > Scalar(0)) || !is_finite(s.control_period_s)) return false;
   if (!all_finite(s.q_home) || !all_finite(s.tracking.kp) || !all_finite(s.tracking.kd)) return false;
+  if (!is_finite(s.reference_bandwidth_rad_s) || !(s.reference_bandwidth_rad_s > Scalar(0))) return false;
+  if (!is_finite(s.torque_rate_jerk_share) || s.torque_rate_jerk_share < Scalar(0)) return false;
   for (int i = 0; i < 7; ++i)
     if (!(s.q_home(i) > s.limits.q_min(i)) || !(s.q_home(i) < s.limits.q_max(i))) return false;
   if (s.min_fused_observations < 1 || s.plan_iterations_per_tick < 1 || s.plan_max_ticks < 1 ||
