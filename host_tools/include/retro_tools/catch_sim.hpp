@@ -79,7 +79,12 @@ struct TraceRow {
   Eigen::Vector3d intercept = Eigen::Vector3d::Zero();  // m, the controller's current intercept point
   double intercept_t_s = 0;
   double max_kl = 0;
+  Eigen::Matrix<double, 7, 1> cmd = Eigen::Matrix<double, 7, 1>::Zero();    // sent: rad (position) or N m (torque)
 };
+
+// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), which traces written
+// before they existed lack.
+[[nodiscard]] std::vector<std::string> trace_columns(bool with_command);
 
 // How the controller reaches the plant in run_catch.
 enum class ArmBackend : std::uint8_t {

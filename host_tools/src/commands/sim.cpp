@@ -113,8 +113,10 @@ int run_sim(int argc, char** argv) {
   app.add_option("--random", random_throws, "simulate N randomized reachable throws (the plant's distribution)")
       ->check(CLI::Range(1, 100000));
   auto* seed_opt = app.add_option("--seed", seed, "run seed (default: the config's / the scenario's)");
-  app.add_option("--trace", trace_path, "write a per-tick CSV trace of the (first) throw");
-  app.add_option("--plot", plot_path, "write a PNG plot of the (first) throw (gnuplot)");
+  app.add_option("--trace", trace_path, "write a per-tick CSV trace of one throw (the first, or --trace-throw)");
+  app.add_option("--plot", plot_path, "write a PNG plot of the traced throw (gnuplot)");
+  std::size_t trace_throw = 0;
+  app.add_option("--trace-throw", trace_throw, "which throw --trace and --plot record (0-based index, default 0)");
   app.add_flag("--json", json, "print one JSON summary line per throw");
   app.add_flag("--regret", regret, "also run the oracle on each throw and report regret");
   app.add_flag("--over-can", over_can,
@@ -178,11 +180,15 @@ int run_sim(int argc, char** argv) {
     jobs.push_back({"default", cfg.default_throw, seed_given ? seed : cfg.seed});
   }
 
+  if ((!trace_path.empty() || !plot_path.empty()) && trace_throw >= jobs.size()) {
+    std::fprintf(stderr, "retro sim: --trace-throw %zu: there are only %zu throws\n", trace_throw, jobs.size());
+    return 2;
+  }
   int caught = 0;
   int failures = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<retro::tools::TraceRow> trace;
-    const bool want_trace = i == 0 && (!trace_path.empty() || !plot_path.empty());
+    const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty());
     const auto backend = over_can ? retro::tools::ArmBackend::can : retro::tools::ArmBackend::direct;
     ThrowSummary s = retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name,
                                              want_trace ? &trace : nullptr, backend);

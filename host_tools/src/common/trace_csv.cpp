@@ -1,5 +1,5 @@
 // Replayable traces: the meta comment lines and the reader of trace CSVs (see retro_tools/catch_sim.hpp).
-// The writer of the rows is write_trace_csv in catch_sim.cpp; kTraceColumns below lists its columns.
+// The writer of the rows is write_trace_csv in catch_sim.cpp; trace_columns() below lists its columns.
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +11,19 @@
 #include "retro_tools/catch_sim.hpp"
 
 namespace retro::tools {
+
+std::vector<std::string> trace_columns(bool with_command) {
+  std::vector<std::string> c = {"t_s", "state", "tick_us"};
+  for (int i = 1; i <= 7; ++i) c.push_back("q" + std::to_string(i));
+  for (int i = 1; i <= 7; ++i) c.push_back("q_cmd" + std::to_string(i));
+  for (const char* n : {"tcp_x", "tcp_y", "tcp_z", "ball_x", "ball_y", "ball_z", "ball_phase", "has_intercept",
+                        "intercept_x", "intercept_y", "intercept_z", "intercept_t_s", "max_kl"})
+    c.emplace_back(n);
+  if (with_command)
+    for (int i = 1; i <= 7; ++i) c.push_back("cmd" + std::to_string(i));
+  return c;
+}
+
 namespace {
 
 constexpr const char* kMetaTag = "# retro-trace-meta/1";
@@ -18,15 +31,6 @@ constexpr const char* kMethodKey = "# method: ";
 constexpr const char* kScenarioPrefix = "#scenario| ";
 constexpr const char* kConfigPrefix = "#config| ";
 
-std::vector<std::string> trace_columns() {
-  std::vector<std::string> c = {"t_s", "state", "tick_us"};
-  for (int i = 1; i <= 7; ++i) c.push_back("q" + std::to_string(i));
-  for (int i = 1; i <= 7; ++i) c.push_back("q_cmd" + std::to_string(i));
-  for (const char* n : {"tcp_x", "tcp_y", "tcp_z", "ball_x", "ball_y", "ball_z", "ball_phase", "has_intercept",
-                        "intercept_x", "intercept_y", "intercept_z", "intercept_t_s", "max_kl"})
-    c.emplace_back(n);
-  return c;
-}
 
 std::vector<std::string> split_commas(const std::string& line) {
   std::vector<std::string> out;
@@ -101,8 +105,8 @@ void write_trace_meta(std::ostream& out, const TraceMeta& meta) {
 std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_out, TraceMeta& meta_out) {
   std::ifstream f(path);
   if (!f) return path + ": cannot open the trace file";
-  const std::vector<std::string> columns = trace_columns();
-  const std::size_t n_columns = columns.size();
+  std::vector<std::string> columns = trace_columns(false);
+  std::size_t n_columns = columns.size();
   auto at = [&](int line, const std::string& field) { return path + ":" + std::to_string(line) + ": " + field + ": "; };
 
   std::string line;
@@ -118,6 +122,12 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
       if (names[i] != columns[i])
         return at(1, "header") + "expected column '" + columns[i] + "' (column " + std::to_string(i + 1) +
                "), got '" + names[i] + "'";
+    }
+    // the command columns (added after max_kl; older traces end at max_kl)
+    const std::vector<std::string> with_cmd = trace_columns(true);
+    if (names.size() >= with_cmd.size() && names[n_columns] == with_cmd[n_columns]) {
+      columns = with_cmd;
+      n_columns = columns.size();
     }
   }
 
@@ -184,6 +194,7 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     for (int i = 0; i < 3; ++i) r.intercept(i) = v[k++];
     r.intercept_t_s = v[k++];
     r.max_kl = v[k++];
+    for (int i = 0; i < 7 && k < n_columns; ++i) r.cmd(i) = v[k++];
     rows.push_back(r);
   }
   if (meta.present) {
