@@ -580,6 +580,14 @@ Status CanopenMaster::enable(ControlMode mode) noexcept {
       if (a.power == ds::PowerState::operation_enabled || a.power == ds::PowerState::quick_stop_active)
         return Status::not_ready;
   }
+  if (phase_ == MasterPhase::operational && mode != mapped_mode_) {
+    // A mode change re-maps RPDO1 in pre-operational, where no SYNC runs: a powered drive's SYNC
+    // watchdog would put it in quick stop active, which the master only leaves through disable(), so
+    // the arm would stay `enabling` for ever. The change is therefore refused until every axis is off.
+    for (const AxisStatus& a : axes_)
+      if (a.power == ds::PowerState::operation_enabled || a.power == ds::PowerState::quick_stop_active)
+        return Status::not_ready;
+  }
   allow_fault_reset_ = false;
   if (phase_ == MasterPhase::operational && mode == mapped_mode_) {
     if (target_ != ds::Target::operation_enabled || mode_ != mode) {

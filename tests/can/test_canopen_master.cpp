@@ -141,6 +141,29 @@ TEST(CanopenMaster, CanFdLayoutCarriesEverythingInOneTpdo) {
   EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
 }
 
+// A mode change while the axes are powered is refused (it would re-map in pre-operational, where the
+// drives' SYNC watchdog quick-stops them and the arm would stay `enabling`; found by the master fuzzer's
+// seeds, docs/fuzzing.md); the arm keeps running in the old mode, and after disable() the change works.
+TEST(CanopenMaster, ModeChangeWhileEnabledIsRefused) {
+  Rig r;
+  ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
+  EXPECT_EQ(r.master.enable(hal::ControlMode::torque), hal::Status::not_ready);
+  hal::ArmCommand c{};
+  c.mode = hal::ControlMode::position;
+  hal::JointState js{};
+  ASSERT_EQ(r.master.read(js), hal::Status::ok);
+  for (int i = 0; i < 7; ++i) c.value[i] = js.q[i];
+  for (int k = 0; k < 100; ++k) r.step_with(c);
+  EXPECT_EQ(r.master.state(), hal::ArmState::enabled);
+  EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
+  EXPECT_EQ(r.master.enable(hal::ControlMode::position), hal::Status::ok);  // same mode: accepted
+  ASSERT_EQ(r.master.disable(), hal::Status::ok);
+  ASSERT_LE(r.run_until([&] { return r.master.state() == hal::ArmState::disabled; }, 20), 20);
+  ASSERT_EQ(r.master.enable(hal::ControlMode::torque), hal::Status::ok);
+  ASSERT_LE(r.run_until([&] { return r.master.state() == hal::ArmState::enabled; }, 500), 500)
+      << to_string(r.master.trip_reason());
+}
+
 TEST(CanopenMaster, TorqueModeRemapsAndQuantises) {
   Rig r;
   ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));

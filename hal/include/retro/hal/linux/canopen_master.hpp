@@ -12,7 +12,9 @@
 // communication and mapping (0x1400/0x1600, 0x1800/0x1A00, 0x1801/0x1A01) and the mode 0x6060 ->
 // NMT start -> operational heartbeats. enable(mode) re-maps RPDO1 through pre-operational when the mode
 // differs from the mapped one, then runs the CiA 402 power state machine of every axis to operation
-// enabled.
+// enabled. A mode change is refused (not_ready) while any axis is still powered (operation enabled or
+// quick stop active): call disable() and wait for ArmState::disabled first, because in pre-operational
+// no SYNC runs and a powered drive's SYNC watchdog would quick-stop it.
 //
 // PDO layout (classic CAN):  RPDO1 0x200+n: controlword u16, modes of operation i8, target
 //   (0x607A i32 | 0x60FF i32 | 0x6071 i16);  TPDO1 0x180+n: statusword u16, mode display i8, position
@@ -234,7 +236,6 @@ class CanopenMaster final : public Arm {
   ControlMode mode_ = ControlMode::position;
   cia402::Target target_ = cia402::Target::disabled;
   bool enable_pending_ = false;   // enable() requested, waiting for remap/startup
-  bool user_quick_stop_ = false;
   TripReason trip_ = TripReason::none;
   int trip_axis_ = -1;
   int cycles_since_trip_ = 0;
