@@ -111,6 +111,7 @@ struct Plant::Impl {
   bool initialized = false;
   bool failed = false;
   bool need_reinit = true;
+  double root_restart_t = -1.0;  // the time a cvRcheck2 failure was last answered by a restart (advance)
   double t = 0.0;
   DriveMode mode = DriveMode::braked;
   JointVector command = JointVector::Zero();
@@ -762,6 +763,16 @@ PlantStatus Plant::advance_to(double t_end) {
       // Catch before floor when both happen at once (index order).
       for (int i = 0; i < s.root_count; ++i)
         if (s.roots_found[static_cast<std::size_t>(i)] != 0) s.handle_root(i);
+      continue;
+    }
+    if (flag == CV_ILL_INPUT && s.t != s.root_restart_t && s.cvode_message.find("cvRcheck2") != std::string::npos) {
+      // "Root found at and very near t": right after a root return another root function is still zero a
+      // tiny step later (two events within CVODE's root tolerance, or one that grazes zero). CVODE cannot
+      // continue from there, but a restart at the same (t, y) can: its first root check makes a function
+      // that is zero at the start inactive until it leaves zero. Once per instant, so a real failure still
+      // fails. Seen on 1 of 240 runs (retro sweep --throws 60 --seed 2000 --kl-threshold 0.2, throw 32).
+      s.root_restart_t = s.t;
+      s.need_reinit = true;
       continue;
     }
     if (flag < 0) {
