@@ -12,6 +12,7 @@
 //   Q = q [h^3/3 I, h^2/2 I; h^2/2 I, h I].
 // All functions are allocation-free, branch-bounded and deterministic.
 #include <cmath>
+#include <type_traits>
 
 #include "retro/core/finite.hpp"
 #include "retro/core/fixed_types.hpp"
@@ -365,30 +366,20 @@ inline void covariance_block_step(Scalar k, const LaneVec<Scalar, L>& v, Scalar 
   //   Ppp' = Ppp + b0 (Ppv + Pvp) + b0^2 Pvv + v y^T + y v^T + qpp_i I
   //   Ppv' = c0 Ppv + c0 b0 Pvv + (c0 b1 v) w^T + hm v^T + qpv_i I,   Pvp' = Ppv'^T
   //   Pvv' = c0^2 Pvv + z v^T + v z^T + qvv_i I
-  {  // column 0
-    const V cvv = c0b0 * c.vv.col(0);
-    const V e = V::Unit(0);
-    c.pp.col(0) = c.pp.col(0) + b0 * (c.pv.col(0) + c.vp.col(0)) + b00 * c.vv.col(0) + (v * y(0) + y * v(0)) + qpp_i * e;
-    c.pv.col(0) = c0 * c.pv.col(0) + cvv + gv * w(0) + hm * v(0) + qpv_i * e;
-    c.vp.col(0) = c0 * c.vp.col(0) + cvv + w * gv(0) + v * hm(0) + qpv_i * e;
-    c.vv.col(0) = c00 * c.vv.col(0) + (z * v(0) + v * z(0)) + qvv_i * e;
-  }
-  {  // column 1
-    const V cvv = c0b0 * c.vv.col(1);
-    const V e = V::Unit(1);
-    c.pp.col(1) = c.pp.col(1) + b0 * (c.pv.col(1) + c.vp.col(1)) + b00 * c.vv.col(1) + (v * y(1) + y * v(1)) + qpp_i * e;
-    c.pv.col(1) = c0 * c.pv.col(1) + cvv + gv * w(1) + hm * v(1) + qpv_i * e;
-    c.vp.col(1) = c0 * c.vp.col(1) + cvv + w * gv(1) + v * hm(1) + qpv_i * e;
-    c.vv.col(1) = c00 * c.vv.col(1) + (z * v(1) + v * z(1)) + qvv_i * e;
-  }
-  {  // column 2
-    const V cvv = c0b0 * c.vv.col(2);
-    const V e = V::Unit(2);
-    c.pp.col(2) = c.pp.col(2) + b0 * (c.pv.col(2) + c.vp.col(2)) + b00 * c.vv.col(2) + (v * y(2) + y * v(2)) + qpp_i * e;
-    c.pv.col(2) = c0 * c.pv.col(2) + cvv + gv * w(2) + hm * v(2) + qpv_i * e;
-    c.vp.col(2) = c0 * c.vp.col(2) + cvv + w * gv(2) + v * hm(2) + qpv_i * e;
-    c.vv.col(2) = c00 * c.vv.col(2) + (z * v(2) + v * z(2)) + qvv_i * e;
-  }
+  // One column j, with j a compile-time constant (the three calls below are what the loop over j was
+  // written out as: constant column indices).
+  auto column = [&](auto j_constant) {
+    constexpr int j = decltype(j_constant)::value;
+    const V cvv = c0b0 * c.vv.col(j);
+    const V e = V::Unit(j);
+    c.pp.col(j) = c.pp.col(j) + b0 * (c.pv.col(j) + c.vp.col(j)) + b00 * c.vv.col(j) + (v * y(j) + y * v(j)) + qpp_i * e;
+    c.pv.col(j) = c0 * c.pv.col(j) + cvv + gv * w(j) + hm * v(j) + qpv_i * e;
+    c.vp.col(j) = c0 * c.vp.col(j) + cvv + w * gv(j) + v * hm(j) + qpv_i * e;
+    c.vv.col(j) = c00 * c.vv.col(j) + (z * v(j) + v * z(j)) + qvv_i * e;
+  };
+  column(std::integral_constant<int, 0>{});
+  column(std::integral_constant<int, 1>{});
+  column(std::integral_constant<int, 2>{});
 }
 
 }  // namespace retro::belief

@@ -118,6 +118,22 @@ template <typename Scalar>
   using std::sqrt;
   return x > Scalar(0) ? sqrt(x) : Scalar(0);
 }
+// Speed bounds of joint i at position q: |qd| <= qd_max, shrunk near each position limit to the speed
+// from which qdd_max still stops the joint before it (v <= sqrt(2 qdd_max d)).
+template <typename Scalar>
+inline void velocity_bounds(const CommandLimits<Scalar>& l, int i, Scalar q, Scalar& lo, Scalar& hi) noexcept {
+  const Scalar up = safe_sqrt(Scalar(2) * l.qdd_max(i) * (l.q_max(i) - q));
+  const Scalar dn = safe_sqrt(Scalar(2) * l.qdd_max(i) * (q - l.q_min(i)));
+  hi = up < l.qd_max(i) ? up : l.qd_max(i);
+  lo = dn < l.qd_max(i) ? -dn : -l.qd_max(i);
+}
+// The positions joint i may move to from q: [q_min, q_max], widened to q when q is already outside (a
+// joint that starts outside may only move back inward).
+template <typename Scalar>
+inline void position_range(const CommandLimits<Scalar>& l, int i, Scalar q, Scalar& q_lo, Scalar& q_hi) noexcept {
+  q_lo = q < l.q_min(i) ? q : l.q_min(i);
+  q_hi = q > l.q_max(i) ? q : l.q_max(i);
+}
 }  // namespace detail
 
 // The commanded kinematic state the clamps difference against (what was SENT last tick).
@@ -157,15 +173,13 @@ inline CommandLimitStatus clamp_velocity_command(const CommandLimits<Scalar>& l,
     active = active || qdd != qdd_j;
     const Scalar qd_a = active ? prev.qd(i) + qdd * dt_s : want;
     // velocity magnitude and stopping distance to each position limit
-    const Scalar up = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (l.q_max(i) - prev.q(i)));
-    const Scalar dn = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (prev.q(i) - l.q_min(i)));
-    const Scalar hi = up < l.qd_max(i) ? up : l.qd_max(i);
-    const Scalar lo = dn < l.qd_max(i) ? -dn : -l.qd_max(i);
+    Scalar lo, hi;
+    detail::velocity_bounds(l, i, prev.q(i), lo, hi);
     Scalar qd = detail::clamp_scalar(qd_a, lo, hi);
     active = active || qd != qd_a;
     // position: inside [q_min, q_max]; a joint that starts outside may only move back inward
-    const Scalar q_lo = prev.q(i) < l.q_min(i) ? prev.q(i) : l.q_min(i);
-    const Scalar q_hi = prev.q(i) > l.q_max(i) ? prev.q(i) : l.q_max(i);
+    Scalar q_lo, q_hi;
+    detail::position_range(l, i, prev.q(i), q_lo, q_hi);
     const Scalar q_free = prev.q(i) + qd * dt_s;
     const Scalar q = detail::clamp_scalar(q_free, q_lo, q_hi);
     if (q != q_free) {
@@ -247,10 +261,8 @@ inline CommandLimitStatus clamp_acceleration_command(const CommandLimits<Scalar>
     Scalar a = detail::clamp_scalar(want, prev.qdd(i) - step, prev.qdd(i) + step);
     a = detail::clamp_scalar(a, -l.qdd_max(i), l.qdd_max(i));
     // velocity magnitude and the stopping distance to each position limit
-    const Scalar up = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (l.q_max(i) - prev.q(i)));
-    const Scalar dn = detail::safe_sqrt(Scalar(2) * l.qdd_max(i) * (prev.q(i) - l.q_min(i)));
-    const Scalar hi = up < l.qd_max(i) ? up : l.qd_max(i);
-    const Scalar lo = dn < l.qd_max(i) ? -dn : -l.qd_max(i);
+    Scalar lo, hi;
+    detail::velocity_bounds(l, i, prev.q(i), lo, hi);
     // Approach a velocity bound with the acceleration already ramping down at the jerk limit, so the bound
     // is met without a jerk jump: a is at most the root of a^2 / (2 J) + a dt = (speed left to the
     // bound). That keeps a dt below the speed left (the bound is never crossed within a tick), and the
@@ -268,8 +280,8 @@ inline CommandLimitStatus clamp_acceleration_command(const CommandLimits<Scalar>
     }
     // position: inside [q_min, q_max]; a joint that starts outside may only move back inward, and a
     // joint that reaches a bound stops there
-    const Scalar q_lo = prev.q(i) < l.q_min(i) ? prev.q(i) : l.q_min(i);
-    const Scalar q_hi = prev.q(i) > l.q_max(i) ? prev.q(i) : l.q_max(i);
+    Scalar q_lo, q_hi;
+    detail::position_range(l, i, prev.q(i), q_lo, q_hi);
     const Scalar q_free = prev.q(i) + dt_s * (prev.qd(i) + Scalar(0.5) * dt_s * a);
     const Scalar q = detail::clamp_scalar(q_free, q_lo, q_hi);
     if (q != q_free) {
