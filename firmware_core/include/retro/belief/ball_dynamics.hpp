@@ -88,11 +88,12 @@ inline void rk4_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Vec3<Scalar>& p,
 //   Ppv'  = M C                          = c0 M + c1 (M v) v^T
 //   Pvv'  = C Pvv C                      = c0^2 Pvv + c0 c1 (w v^T + v w^T) + c1^2 (v^T w) v v^T
 // The result is exactly symmetric (upper triangles computed as averages of both orderings, mirrored).
-// propagate_covariance_at takes |v|^2 = s2 and |v| = s precomputed (propagate_step shares them with
-// RK4's second stage); propagate_covariance computes them.
 template <typename Scalar>
-inline void propagate_covariance_at(Scalar k, const Vec3<Scalar>& v, Scalar s2, Scalar s, Scalar h, Scalar q_m2_s3,
-                                    BallCovariance<Scalar>& P) noexcept {
+inline void propagate_covariance(Scalar k, const Vec3<Scalar>& v, Scalar h, Scalar q_m2_s3,
+                                 BallCovariance<Scalar>& P) noexcept {
+  using std::sqrt;
+  const Scalar s2 = v.squaredNorm();
+  const Scalar s = sqrt(s2);
   Scalar alpha = Scalar(0), beta = Scalar(0);
   if (s > Scalar(1e-9)) {
     alpha = -k * s;
@@ -142,35 +143,15 @@ inline void propagate_covariance_at(Scalar k, const Vec3<Scalar>& v, Scalar s2, 
     }
 }
 
-template <typename Scalar>
-inline void propagate_covariance(Scalar k, const Vec3<Scalar>& v, Scalar h, Scalar q_m2_s3,
-                                 BallCovariance<Scalar>& P) noexcept {
-  using std::sqrt;
-  const Scalar s2 = v.squaredNorm();
-  propagate_covariance_at(k, v, s2, sqrt(s2), h, q_m2_s3, P);
-}
-
 // Mean and covariance over one step h: the covariance uses J at the RK4 mid-step velocity
-// v + h/2 a(v) (RK4's second stage), evaluated before the mean moves. The second stage's velocity and
-// speed are computed once and shared (the same bits as propagate_covariance followed by rk4_step).
+// v + h/2 a(v) (RK4's second stage), evaluated before the mean moves. (Sharing that stage with rk4_step
+// by hand saved nothing: GCC already merges the duplicate, docs/belief.md.)
 template <typename Scalar>
 inline void propagate_step(const Vec3<Scalar>& g, Scalar k, Scalar h, Scalar q_m2_s3, Vec3<Scalar>& p,
                            Vec3<Scalar>& v, BallCovariance<Scalar>& P) noexcept {
-  using std::sqrt;
-  const Scalar half = Scalar(0.5) * h;
-  const Vec3<Scalar> a1 = ball_acceleration(g, k, v);
-  const Vec3<Scalar> v2 = v + half * a1;
-  const Scalar n2 = v2.squaredNorm();
-  const Scalar s2 = sqrt(n2);
-  propagate_covariance_at(k, v2, n2, s2, h, q_m2_s3, P);
-  const Vec3<Scalar> a2 = g - (k * s2) * v2;
-  const Vec3<Scalar> v3 = v + half * a2;
-  const Vec3<Scalar> a3 = ball_acceleration(g, k, v3);
-  const Vec3<Scalar> v4 = v + h * a3;
-  const Vec3<Scalar> a4 = ball_acceleration(g, k, v4);
-  const Scalar sixth = h / Scalar(6);
-  p += sixth * (v + Scalar(2) * v2 + Scalar(2) * v3 + v4);
-  v += sixth * (a1 + Scalar(2) * a2 + Scalar(2) * a3 + a4);
+  const Vec3<Scalar> v_mid = v + (Scalar(0.5) * h) * ball_acceleration(g, k, v);
+  propagate_covariance(k, v_mid, h, q_m2_s3, P);
+  rk4_step(g, k, h, p, v);
 }
 
 

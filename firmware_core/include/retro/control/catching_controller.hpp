@@ -536,11 +536,17 @@ class CatchingController {
     const S D = retreat_duration_s_;
     const S f_raw = (now_s - retreat_t0_) / D;
     const S f = f_raw < S(0) ? S(0) : (f_raw > S(1) ? S(1) : f_raw);
+    JointRequest<S> r;  // kind track
+    retreat_at(f, D, r.q, r.qd, r.qdd);
+    return r;
+  }
+
+  // The retreat quintic (coefficients retreat_c_, duration D) at f in [0, 1] (Horner): q, qd, qdd.
+  void retreat_at(S f, S D, JV& q, JV& qd, JV& qdd) const noexcept {
     const auto& c = retreat_c_;
-    const JV q = c[0] + f * (c[1] + f * (c[2] + f * (c[3] + f * (c[4] + f * c[5]))));
-    const JV qd = (c[1] + f * (S(2) * c[2] + f * (S(3) * c[3] + f * (S(4) * c[4] + f * (S(5) * c[5]))))) / D;
-    const JV qdd = (S(2) * c[2] + f * (S(6) * c[3] + f * (S(12) * c[4] + f * (S(20) * c[5])))) / (D * D);
-    return JointRequest<S>::reference(q, qd, qdd);
+    q = c[0] + f * (c[1] + f * (c[2] + f * (c[3] + f * (c[4] + f * c[5]))));
+    qd = (c[1] + f * (S(2) * c[2] + f * (S(3) * c[3] + f * (S(4) * c[4] + f * (S(5) * c[5]))))) / D;
+    qdd = (S(2) * c[2] + f * (S(6) * c[3] + f * (S(12) * c[4] + f * (S(20) * c[5])))) / (D * D);
   }
 
   // The retreat: a quintic to q_home that starts with the commanded position, velocity and acceleration
@@ -596,8 +602,8 @@ class CatchingController {
     const auto& lim = settings_.limits;
     for (int k = 1; k <= 32; ++k) {
       const S f = S(k) / S(32);
-      const JV v = (c[1] + f * (S(2) * c[2] + f * (S(3) * c[3] + f * (S(4) * c[4] + f * (S(5) * c[5]))))) / D;
-      const JV a = (S(2) * c[2] + f * (S(6) * c[3] + f * (S(12) * c[4] + f * (S(20) * c[5])))) / (D * D);
+      JV q, v, a;
+      retreat_at(f, D, q, v, a);
       const JV j = (S(6) * c[3] + f * (S(24) * c[4] + f * (S(60) * c[5]))) / (D * D * D);
       for (int i = 0; i < 7; ++i) {
         if (std::abs(v(i)) > S(0.95) * lim.qd_max(i) || std::abs(a(i)) > lim.qdd_max(i) ||
