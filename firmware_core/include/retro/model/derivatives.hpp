@@ -11,9 +11,9 @@
 //   qdd = FD(q, qd, tau)  =>  d qdd / d x = -M^{-1} d RNEA(q, qd, qdd) / d x   (x = q, qd),
 //                             d qdd / d tau = M^{-1}.
 // One base-frame recursion (detail::analytic_derivatives) serves both. For forward dynamics it runs with
-// qdd = 0 first: the composite inertias it needs anyway give M (M_jk = S_j . I^C_k S_k) and the bias
-// forces give C qd + g, so qdd, M^{-1} and the derivatives share one Cholesky factor and no separate
-// ABA, CRBA or kinematics pass is run; the qdd-dependent terms are then added (they are linear in qdd).
+// qdd = 0 first: its bias forces give C qd + g, so with M from the CRBA qdd and M^{-1} share one
+// Cholesky factor and no separate ABA or RNEA pass is run; the qdd-dependent terms are then added
+// (they are linear in qdd).
 // The derivatives are exact to rounding (no step size), allocation-free and deterministic. The
 // forward-mode alternative (14-direction dual numbers through the RNEA kernel) is kept as
 // rnea_derivatives_dual: it is the independent cross-check in the tests and was several times slower.
@@ -142,22 +142,21 @@ inline ModelStatus analytic_derivatives(const ArmModel<S>& model, ArmData<S>& da
     w.momentum_c[i] += w.momentum_c[i + 1];
     w.force_c[i] += w.force_c[i + 1];
   }
-  std::array<V6, kJoints> alpha;  // I^C_k S_k (also the CRBA column of M)
+  std::array<V6, kJoints> alpha;  // I^C_k S_k
   for (int k = 0; k < kJoints; ++k) {
     const auto i = static_cast<size_t>(k);
     alpha[i].noalias() = w.inertia_c[i] * w.axis[i];
   }
   if constexpr (kForward) {
-    // M_jk = S_j . I^C_k S_k (j <= k) and the bias torque C qd + g = S_k . F^C_k at qdd = 0.
+    // M by the link-frame CRBA, not as S_j . I^C_k S_k from the composites above: those are about the
+    // base origin, and in float the distal entries (~0.01 kg m^2) cancel from terms m |p|^2 ~ 1, which
+    // cost a factor 30 in d qdd / d tau (1e-6 -> 3e-5 scaled at the embedded test's state). The bias
+    // torque C qd + g = S_k . F^C_k at qdd = 0 keeps the base-frame forces (no such loss measured).
     Mat<S, kJoints, kJoints>& mass = data.mass_matrix;
+    (void)crba(model, data, q, mass);
     JointVec<S> rhs;
     for (int k = 0; k < kJoints; ++k) {
       const auto i = static_cast<size_t>(k);
-      for (int j = 0; j <= k; ++j) {
-        const S mjk = w.axis[static_cast<size_t>(j)].dot(alpha[i]);
-        mass(j, k) = mjk;
-        mass(k, j) = mjk;
-      }
       rhs(k) = x(k) - w.axis[i].dot(w.force_c[i]);
     }
     Mat<S, kJoints, kJoints>& l = data.mass_matrix_cholesky_factor;
@@ -291,7 +290,7 @@ inline ModelStatus rnea_derivatives_dual(const ArmModel<S>& model, ArmData<S>& d
 // Partial derivatives of qdd = aba(q, qd, tau) (no friction): d qdd / d q (1/s^2), d qdd / d qd (1/s),
 // d qdd / d tau = M^{-1} (1 / (kg m^2)). qdd itself comes from the same factorisation (M qdd = tau - C qd
 // - g, equal to aba's to rounding). Runs forward_kinematics and leaves M in data.mass_matrix and its
-// Cholesky factor in data.mass_matrix_cholesky_factor (as mass_matrix_cholesky would, to rounding).
+// Cholesky factor in data.mass_matrix_cholesky_factor (as mass_matrix_cholesky does).
 // Failure: non-finite input -> non_finite_input, all three outputs 0. not_positive_definite (cannot
 // happen for a physical model) -> all three 0.
 template <typename S>
