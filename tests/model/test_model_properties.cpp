@@ -138,6 +138,31 @@ TEST(ModelDerivatives, AbaDerivativesMatchCentralDifferences) {
   }
 }
 
+TEST(ModelDerivatives, AbaDerivativesAgreeWithRneaDerivativesAndMassMatrix) {
+  // aba_derivatives adds the qdd terms after its qdd = 0 pass; rnea_derivatives takes qdd directly. At
+  // qdd = aba(q, qd, tau) the two must satisfy M d qdd / d x = -d tau / d x, d qdd / d tau = M^-1, and
+  // aba_derivatives leaves exactly the M and L of mass_matrix_cholesky.
+  const auto model = make_panda<double>();
+  ArmData<double> data, ref;
+  std::mt19937_64 rng(20);
+  for (int n = 0; n < 1000; ++n) {
+    const State s = random_state(model, rng, 0.3);
+    M7 dq, dqd, dtau, m, l, rq, rqd;
+    JV qdd;
+    ASSERT_EQ(aba_derivatives(model, data, s.q, s.qd, s.x, dq, dqd, dtau), ModelStatus::ok);
+    ASSERT_EQ(crba(model, ref, s.q, m), ModelStatus::ok);
+    ASSERT_EQ(mass_matrix_cholesky(model, ref, s.q, l), ModelStatus::ok);
+    EXPECT_EQ(data.mass_matrix, m);
+    EXPECT_EQ(data.mass_matrix_cholesky_factor, l);
+    EXPECT_EQ(dtau, dtau.transpose());
+    ASSERT_LT(max_rel_err(M7(dtau * m), M7::Identity()), 1e-10);
+    ASSERT_EQ(aba(model, ref, s.q, s.qd, s.x, qdd), ModelStatus::ok);
+    ASSERT_EQ(rnea_derivatives(model, ref, s.q, s.qd, qdd, rq, rqd), ModelStatus::ok);
+    ASSERT_LT(max_rel_err(M7(-m * dq), rq), 1e-10) << "sample " << n;
+    ASSERT_LT(max_rel_err(M7(-m * dqd), rqd), 1e-10) << "sample " << n;
+  }
+}
+
 TEST(ModelDerivatives, RneaDerivativesMatchCentralDifferences) {
   const auto model = make_panda<double>();
   ArmData<double> data, fd_data;
@@ -343,6 +368,8 @@ TEST(ModelProperties, AllocationFreeAndBitIdentical) {
     friction_torque(model, s.qd, tf);
     friction_torque_derivative(model, s.qd, dtf);
     aba_derivatives(model, data, s.q, s.qd, s.x, a, b, t);
+    h.add(a);
+    h.add(b);
     rnea_derivatives(model, data, s.q, s.qd, s.x, a, b);
     h.add(a);
     h.add(b);
@@ -405,6 +432,18 @@ TEST(ModelProperties, NonFiniteInputGivesStatusAndFiniteZeros) {
   EXPECT_EQ(aba_derivatives(model, data, bad, ok, ok, a, b, c), ModelStatus::non_finite_input);
   EXPECT_EQ(a, M7::Zero());
   EXPECT_EQ(c, M7::Zero());
+  a.setOnes();
+  b.setOnes();
+  c.setOnes();
+  EXPECT_EQ(aba_derivatives(model, data, ok, ok, bad, a, b, c), ModelStatus::non_finite_input);  // tau
+  EXPECT_EQ(a, M7::Zero());
+  EXPECT_EQ(b, M7::Zero());
+  EXPECT_EQ(c, M7::Zero());
+  a.setOnes();
+  b.setOnes();
+  EXPECT_EQ(rnea_derivatives(model, data, ok, ok, bad, a, b), ModelStatus::non_finite_input);  // qdd
+  EXPECT_EQ(a, M7::Zero());
+  EXPECT_EQ(b, M7::Zero());
   Mat<double, 6, 7> j = Mat<double, 6, 7>::Ones();
   EXPECT_EQ(tcp_jacobian(model, data, bad, j), ModelStatus::non_finite_input);
   EXPECT_EQ(j, (Mat<double, 6, 7>::Zero()));
