@@ -39,7 +39,7 @@ using M6 = Mat<S, 6, 6>;
 // Spatial motion cross product [w; v] x [w2; v2] = [w x w2; w x v2 + v x w2].
 // Written out on the coefficients, not as Eigen cross products of head/tail blocks: in large translation
 // units (bench_model, derivatives_callgrind) GCC reaches --param inline-unit-growth and leaves each
-// Eigen cross a call; written out, it is one call at worst (callgrind: 32.5k -> 20.1k instructions per
+// Eigen cross a call; written out, it is one call at worst (callgrind: 24.9k -> 20.1k instructions per
 // rnea_derivatives there, 16.5k -> 16.0k where everything inlines).
 template <typename S>
 inline V6<S> motion_cross(const V6<S>& a, const V6<S>& b) noexcept {
