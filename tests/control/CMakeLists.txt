@@ -5,3 +5,4 @@ retro_add_test(test_control_joint_request SOURCES test_joint_request.cpp LABELS 
 retro_add_test(test_control_controller SOURCES test_controller.cpp LABELS control)
 retro_add_test(test_control_event_log SOURCES test_event_log.cpp LABELS control)
 retro_add_test(test_control_catch_problem SOURCES test_catch_problem.cpp LABELS control)
+retro_add_test(test_control_catch_planner_adjust SOURCES test_catch_planner_adjust.cpp LABELS control)

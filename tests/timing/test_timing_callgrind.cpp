@@ -33,11 +33,16 @@ namespace {
 //   all planning ticks together       155,872,569 Ir
 // Re-measured 22:50 UTC on the tree of then (with the concurrent fault-campaign changes to the controller):
 // 5,552,042 / 492,270 / 156,137,777 Ir, within 0.2 %; the bound was kept.
+// Re-recorded 2026-12-13 (build/release, same compiler and valgrind, by this test's own run): 3,123,049 /
+// 776,427 / 73,814,526 Ir. Planning fell with the changes since the 12th (among them the backward-pass
+// kernels, docs/ddp.md; not split further); the
+// adjusting tick grew 57 % with the sensitivity form's step control (up to 7 trial rollouts, each with a
+// forward kinematics, docs/retro_math.md 7.3) and the hand-velocity part of the target.
 // Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
 // with the command above, and say why in the commit).
-constexpr std::uint64_t kPlanningMeasured = 5'543'104;
-constexpr std::uint64_t kAdjustingMeasured = 493'718;
-constexpr std::uint64_t kPlanningTotalMeasured = 155'872'569;
+constexpr std::uint64_t kPlanningMeasured = 3'123'049;
+constexpr std::uint64_t kAdjustingMeasured = 776'427;
+constexpr std::uint64_t kPlanningTotalMeasured = 73'814'526;
 constexpr std::uint64_t bound(std::uint64_t measured) { return measured + measured / 5; }
 
 struct Dump {

@@ -212,6 +212,7 @@ void read_config(Section& top, CatchConfig& c) {
     s.integer("plan_iterations_per_tick", k.plan_iterations_per_tick, 1, 100);
     s.integer("plan_max_ticks", k.plan_max_ticks, 1, 10000);
     s.integer("warm_iterations", k.warm_iterations, 1, 100);
+    s.boolean("retro_relinearise", k.retro_relinearise);
     s.number("min_horizon_s", k.min_horizon_s, 0.0, 10.0);
     s.number("catch_window_s", k.catch_window_s, 0.0, 10.0);
     s.number("retreat_duration_s", k.retreat_duration_s, 0.0, 60.0, true);
@@ -283,6 +284,10 @@ void read_config(Section& top, CatchConfig& c) {
                         "expected q_uu or cost_hessian"};
     }
     r.finish();
+    auto q = s.sub("retro_sensitivity");
+    q.integer("line_search_steps", p.adjust_line_search_steps, 0, 30);
+    q.number("stale_below_step", p.stale_below_step, 0.0, 1.0);
+    q.finish();
     s.finish();
   }
   {

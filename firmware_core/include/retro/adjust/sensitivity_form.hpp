@@ -56,13 +56,16 @@ AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, Sensitivit
   return AdjustStatus::ok;
 }
 
-// The sensitivity adjustment for a given target displacement d_t (t = 0..T, m).
+// The sensitivity adjustment for a given target displacement d_t (t = 0..T, m), plus a change g_T of the
+// terminal cost's state gradient from any other terminal parameter (for a term 1/2 |G x - w|^2_Wv whose
+// reference w moves by dw, g_T = -G^T Wv dw; zero for none). Both enter linearly: v_T = -H_T^T W_T d_T + g_T.
 // Failure modes: not_prepared (cache invalid or for another linearisation), invalid_input (non-finite
-// nominal or displacement). On failure out is all zero with out.status set.
+// nominal, displacement or g_T). On failure out is all zero with out.status set.
 template <typename Scalar, int NX, int NU, int T>
 AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n,
                                              const SensitivityCache<Scalar, NU, T>& cache,
                                              std::type_identity_t<std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>> d,
+                                             const Vec<Scalar, NX>& terminal_gradient_change,
                                              SensitivityWorkspace<Scalar, NX, NU, T>& ws,
                                              Adjustment<Scalar, NX, NU, T>& out) noexcept {
   out.set_zero();
@@ -79,8 +82,10 @@ AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n
   constexpr auto kT = static_cast<std::size_t>(T);
   for (std::size_t t = 0; t <= kT; ++t)
     if (!all_finite(d[t])) return fail(AdjustStatus::invalid_input);
+  if (!all_finite(terminal_gradient_change)) return fail(AdjustStatus::invalid_input);
   Vec3<Scalar> wd = n.target_weight[kT] * d[kT];
-  ws.v[kT].noalias() = -(n.task_jacobian[kT].transpose() * wd);
+  ws.v[kT] = terminal_gradient_change;
+  ws.v[kT].noalias() -= n.task_jacobian[kT].transpose() * wd;
   Vec<Scalar, NX> dqx;
   Vec<Scalar, NU> dqu;
   for (std::size_t i = kT; i-- > 0;) {
@@ -117,8 +122,9 @@ AdjustStatus sensitivity_adjust(const Nominal<Scalar, NX, NU, T>& n, const Sensi
                                 SensitivityWorkspace<Scalar, NX, NU, T>& ws,
                                 Adjustment<Scalar, NX, NU, T>& out) noexcept {
   for (std::size_t t = 0; t <= static_cast<std::size_t>(T); ++t) ws.d_target[t] = posterior[t].mean - prior[t].mean;
-  return sensitivity_adjust_displacement(
-      n, cache, std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>(ws.d_target), ws, out);
+  return sensitivity_adjust_displacement(n, cache,
+                                         std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>(ws.d_target),
+                                         Vec<Scalar, NX>::Zero().eval(), ws, out);
 }
 
 }  // namespace retro::adjust

@@ -65,6 +65,8 @@ enum class SolveKind : std::uint8_t { cold = 0, warm = 1 };
 //                                                 the posterior belief (same knots) from the knot executed
 //                                                 at `now` on; ready or failed
 //   state_of(q, qd, target)                       the planner's state vector for a joint state
+//   linearisation_stale()                         the last adjustment found its linear model off (the
+//                                                 step had to be shortened): re-linearise when possible
 template <typename P>
 concept CatchPlanner = requires(P& p, const Vec<typename P::Scalar, 7>& q, typename P::Scalar t,
                                 const belief::BeliefTrajectory<typename P::Scalar, P::kHorizon>& b,
@@ -75,6 +77,7 @@ concept CatchPlanner = requires(P& p, const Vec<typename P::Scalar, 7>& q, typen
   { p.export_plan(plan) } -> std::same_as<bool>;
   { p.adjust(m, b, ic, t, plan) } -> std::same_as<PlannerStatus>;
   { p.state_of(q, q, ic.point_m) } -> std::same_as<Vec<typename P::Scalar, P::NX>>;
+  { p.linearisation_stale() } -> std::same_as<bool>;
 };
 
 // Counters for the summary (per throw).
@@ -401,10 +404,11 @@ class CatchingController {
     const S dt = settings_.control_period_s;
     if (replanning_) {
       ++stats_.planner_iterations;
-      const PlannerStatus ps = planner_.iterate(settings_.method == Method::warm_start_mpc ? 1
-                                                                                           : settings_.plan_iterations_per_tick);
+      // A warm re-plan (MPC, RETRO's re-linearisation) takes one iteration per tick up to its budget.
+      const bool warm = replan_kind_ == SolveKind::warm;
+      const PlannerStatus ps = planner_.iterate(warm ? 1 : settings_.plan_iterations_per_tick);
       ++replan_ticks_;
-      const bool budget_done = settings_.method == Method::warm_start_mpc && replan_ticks_ >= settings_.warm_iterations;
+      const bool budget_done = warm && replan_ticks_ >= settings_.warm_iterations;
       if (ps == PlannerStatus::failed) {
         replanning_ = false;  // keep executing the previous plan; a failed re-plan is not a fault
       } else if (ps == PlannerStatus::ready || budget_done || now_s + dt >= replan_t0_ ||
@@ -447,6 +451,9 @@ class CatchingController {
           prior_ = posterior;  // the posterior becomes the next prior
           intercept_ = ic;
           state_ = ControllerState::adjusting;
+          // The first-order model was off (the step control shortened the step): re-linearise by a
+          // warm re-plan from the adjusted plan, as MPC does every frame, but only then.
+          if (settings_.retro_relinearise && planner_.linearisation_stale()) start_replan(now_s, ic, SolveKind::warm);
         } else if (ps == PlannerStatus::failed && !plan_is_finite(plan_)) {
           enter_fault(FaultReason::plan_invalid);
         }
@@ -455,23 +462,30 @@ class CatchingController {
       case Method::multi_run_ddp:
       case Method::warm_start_mpc: {
         if (settings_.method == Method::multi_run_ddp && !triggered) return;
-        // New solve from the commanded state a few ticks ahead (its plan starts there).
-        const int lead_ticks = settings_.method == Method::warm_start_mpc ? settings_.warm_iterations + 1
-                                                                          : settings_.plan_max_ticks;
-        const S t0 = now_s + dt * S(lead_ticks);
-        if (intercept_.time_s - t0 < settings_.min_horizon_s) return;
-        PlanSample<S, NX, NU> s0;
-        if (!sample_plan(plan_, t0, s0)) return;
-        if (!predict(t0, intercept_.time_s, replan_belief_)) return;
-        replan_intercept_ = ic;
-        replan_t0_ = t0;
-        replan_ticks_ = 0;
-        const SolveKind kind = settings_.method == Method::warm_start_mpc ? SolveKind::warm : SolveKind::cold;
-        const PlannerStatus ps = planner_.begin(s0.q_ref, s0.qd_ref, t0, replan_belief_, ic, kind);
-        replanning_ = ps != PlannerStatus::failed;
+        start_replan(now_s, ic, settings_.method == Method::warm_start_mpc ? SolveKind::warm : SolveKind::cold);
         return;
       }
     }
+  }
+
+  // A new solve from the commanded state a few ticks ahead (its plan starts there and replaces the
+  // executing one when it is ready, in react()): warm (the previous solution re-timed as the initial
+  // guess, warm_iterations iterations) or cold (plan_max_ticks ticks at most). No failure mode: when
+  // the horizon left is too short or the solve cannot begin, the executing plan stays.
+  void start_replan(S now_s, const Intercept<S>& ic, SolveKind kind) noexcept {
+    const S dt = settings_.control_period_s;
+    const int lead_ticks = kind == SolveKind::warm ? settings_.warm_iterations + 1 : settings_.plan_max_ticks;
+    const S t0 = now_s + dt * S(lead_ticks);
+    if (intercept_.time_s - t0 < settings_.min_horizon_s) return;
+    PlanSample<S, NX, NU> s0;
+    if (!sample_plan(plan_, t0, s0)) return;
+    if (!predict(t0, intercept_.time_s, replan_belief_)) return;
+    replan_intercept_ = ic;
+    replan_t0_ = t0;
+    replan_ticks_ = 0;
+    replan_kind_ = kind;
+    const PlannerStatus ps = planner_.begin(s0.q_ref, s0.qd_ref, t0, replan_belief_, ic, kind);
+    replanning_ = ps != PlannerStatus::failed;
   }
 
   [[nodiscard]] S max_kl(const BeliefT& posterior) const noexcept {
@@ -697,6 +711,7 @@ class CatchingController {
   int fused_since_start_ = 0;
   int planning_ticks_ = 0;
   int replan_ticks_ = 0;
+  SolveKind replan_kind_ = SolveKind::cold;
   bool started_ = false;
   bool replanning_ = false;
   bool oracle_set_ = false;

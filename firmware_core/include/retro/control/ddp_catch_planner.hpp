@@ -63,6 +63,14 @@ struct PlannerSettings {
   // R = l_uu: with R = l_uu the HJB law -R^-1 B^T dV/dx ignores the value curvature and overshoots by
   // the ratio |f_u^T V_xx f_u| / |l_uu| (about 1e3 here); measured in tests/control (docs/controller.md).
   adjust::PaperSettings<S> paper = default_paper_settings<S>();
+  // Step control of the sensitivity form (docs/retro_math.md section 7.3): the first-order step is tried
+  // at 1, 1/2, .., 2^-(steps-1) of its length on the true cost under the posterior (one rollout and one
+  // forward kinematics each) and the cheapest is taken, or none if none lowers the cost. 0: the plain
+  // step. 6 took the sensitivity form from 164 to 182 of 200 throws (docs/results.md).
+  int adjust_line_search_steps = 6;
+  // The linearisation counts as stale (linearisation_stale(), the controller then re-linearises) after a
+  // step shorter than this.
+  S stale_below_step = S(0.25);
 };
 
 template <typename S, int T>
@@ -92,6 +100,11 @@ class DdpCatchPlanner {
   [[nodiscard]] const Problem& problem() const noexcept { return problem_; }
   [[nodiscard]] const adjust::Nominal<S, NX, NU, T>& nominal() const noexcept { return nominal_; }
   [[nodiscard]] adjust::AdjustStatus last_adjust_status() const noexcept { return last_adjust_; }
+  // Step length of the last adjustment (step control; 1 for the paper form or a disabled search).
+  [[nodiscard]] S last_adjust_step() const noexcept { return last_step_; }
+  // True after an adjustment whose step the step control shortened (the linear model no longer
+  // describes the plan) until the next export re-linearises.
+  [[nodiscard]] bool linearisation_stale() const noexcept { return linearisation_stale_; }
   [[nodiscard]] ddp::SolverStatus last_solver_status() const noexcept { return sol_.status; }
 
   PlannerStatus begin(const Vec<S, 7>& q, const Vec<S, 7>& qd, S t0_s, const BeliefT& belief,
@@ -101,10 +114,7 @@ class DdpCatchPlanner {
     const S dt_new = belief.dt_s;
     problem_.dt_s = dt_new;
     problem_.target_m = belief.steps[static_cast<std::size_t>(T)].mean;
-    Vec3<S> v = settings_.hand_velocity_fraction * ic.velocity_m_s;
-    const S n = v.norm();
-    if (n > settings_.hand_speed_max_m_s && n > S(0)) v *= settings_.hand_speed_max_m_s / n;
-    problem_.hand_velocity_m_s = v;
+    problem_.hand_velocity_m_s = wanted_hand_velocity(ic);
     if (kind == SolveKind::warm && have_solution_) {
       // re-time the previous accelerations onto the new knots
       std::array<Vec<S, NU>, static_cast<std::size_t>(T)> us;
@@ -157,10 +167,11 @@ class DdpCatchPlanner {
     return true;
   }
 
-  PlannerStatus adjust(Method method, const BeliefT& posterior, const Intercept<S>&, S now_s, PlanT& plan) noexcept {
+  PlannerStatus adjust(Method method, const BeliefT& posterior, const Intercept<S>& ic, S now_s, PlanT& plan) noexcept {
     if (!nominal_ready_ || !plan.valid) return PlannerStatus::failed;
     const std::span<const belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> prior_span(prior_.steps);
     const std::span<const belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> post_span(posterior.steps);
+    constexpr auto kT = static_cast<std::size_t>(T);
     adjust::AdjustStatus st;
     if (method == Method::retro_paper) {
       st = adjust::paper_adjust(nominal_, prior_span, post_span, settings_.paper, paper_ws_, adjustment_);
@@ -169,7 +180,15 @@ class DdpCatchPlanner {
         last_adjust_ = adjust::AdjustStatus::not_prepared;
         return PlannerStatus::failed;
       }
-      st = adjust::sensitivity_adjust(nominal_, cache_, prior_span, post_span, sens_ws_, adjustment_);
+      // The target is the ball's position and the hand's wanted velocity at the intercept: both move.
+      // The velocity term 1/2 w_v |G x - v_h|^2 (G = d(J qd)/dx at the plan's end) adds
+      // g_T = -G^T w_v dv_h to the terminal gradient change.
+      for (std::size_t t = 0; t <= kT; ++t) sens_ws_.d_target[t] = posterior.steps[t].mean - prior_.steps[t].mean;
+      hand_velocity_next_ = ic.found ? wanted_hand_velocity(ic) : problem_.hand_velocity_m_s;
+      const Vec3<S> dv = hand_velocity_next_ - problem_.hand_velocity_m_s;
+      const Vec<S, NX> g_T = -(problem_.weights.velocity * (hand_velocity_jacobian_.transpose() * dv));
+      st = adjust::sensitivity_adjust_displacement(nominal_, cache_, std::span<const Vec3<S>, kT + 1>(sens_ws_.d_target),
+                                                   g_T, sens_ws_, adjustment_);
     }
     last_adjust_ = st;
     if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
@@ -194,21 +213,37 @@ class DdpCatchPlanner {
       adjustment_.delta_x[i + 1].noalias() = nominal_.f_x[i] * adjustment_.delta_x[i];
       adjustment_.delta_x[i + 1].noalias() += nominal_.f_u[i] * adjustment_.delta_u[i];
     }
+    const Vec3<S> target = posterior.steps[kT].mean;
+    if (method != Method::retro_paper && settings_.adjust_line_search_steps > 0) {
+      // Step control: the step is first order in the target, and the hand is a nonlinear function of
+      // the joints. On short throws the first plans end with the arm stretched (often not converged,
+      // with a raised regularisation), where the linear step's joint motion is many times what the
+      // forward kinematics turn into hand motion: a 4 cm target move sent the hand 50 cm the wrong way.
+      last_step_ = S(0);
+      S best_cost = plan_cost(plan, S(0), target, hand_velocity_next_);
+      S alpha = S(1);
+      for (int ls = 0; ls < settings_.adjust_line_search_steps; ++ls, alpha *= S(0.5)) {
+        const S c = plan_cost(plan, alpha, target, hand_velocity_next_);
+        if (is_finite(c) && c < best_cost) {
+          best_cost = c;
+          last_step_ = alpha;
+        }
+      }
+      for (std::size_t i = 0; i <= kT; ++i) {
+        adjustment_.delta_x[i] *= last_step_;
+        if (i < kT) adjustment_.delta_u[i] *= last_step_;
+      }
+      if (last_step_ < settings_.stale_below_step) linearisation_stale_ = true;
+    } else {
+      last_step_ = S(1);
+    }
     const std::span<belief::Gaussian3<S>, static_cast<std::size_t>(T + 1)> prior_mut(prior_.steps);
     st = adjust::commit_adjustment(nominal_, prior_mut, post_span, adjustment_);
     last_adjust_ = st;
     if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
-    // apply to the executing plan (clamped into the control box)
-    for (int k = 0; k < T; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      plan.u[i] = (plan.u[i] + adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
-    }
-    // the plan's states follow its (exact, linear) dynamics from x[0]
-    for (int k = 0; k < T; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      problem_.step(plan.x[i], plan.u[i], plan.x[i + 1]);
-    }
-    problem_.target_m = posterior.steps[static_cast<std::size_t>(T)].mean;
+    apply_adjustment(plan, S(1), plan);
+    problem_.target_m = target;
+    if (method != Method::retro_paper) problem_.hand_velocity_m_s = hand_velocity_next_;
     return PlannerStatus::ready;
   }
 
@@ -240,6 +275,46 @@ class DdpCatchPlanner {
   }
 
  private:
+  // out = the plan with alpha times the current adjustment: controls clamped into the box, states
+  // rolled out from x[0] by the plan's (exact, linear) dynamics. out may be plan.
+  void apply_adjustment(const PlanT& plan, S alpha, PlanT& out) const noexcept {
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      out.u[i] = (plan.u[i] + alpha * adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
+    }
+    out.x[0] = plan.x[0];
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      problem_.step(out.x[i], out.u[i], out.x[i + 1]);
+    }
+  }
+
+  // The hand velocity the plan asks for at the intercept: a fraction of the ball's, capped.
+  [[nodiscard]] Vec3<S> wanted_hand_velocity(const Intercept<S>& ic) const noexcept {
+    Vec3<S> v = settings_.hand_velocity_fraction * ic.velocity_m_s;
+    const S n = v.norm();
+    if (n > settings_.hand_speed_max_m_s && n > S(0)) v *= settings_.hand_speed_max_m_s / n;
+    return all_finite(v) ? v : problem_.hand_velocity_m_s;
+  }
+
+  // The catch problem's cost of the plan with alpha times the current adjustment, under `target` and
+  // the wanted hand velocity. Bounded: one rollout and one forward kinematics.
+  S plan_cost(const PlanT& plan, S alpha, const Vec3<S>& target, const Vec3<S>& hand_velocity) noexcept {
+    apply_adjustment(plan, alpha, trial_);
+    Problem p = problem_;
+    p.target_m = target;
+    p.hand_velocity_m_s = hand_velocity;
+    typename Problem::Data d;
+    Vec<S, NX> xn;
+    S c = S(0);
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      c += p.running(d, trial_.x[i], trial_.u[i], k, xn);
+    }
+    c += p.terminal(d, trial_.x[static_cast<std::size_t>(T)]);
+    return c;
+  }
+
   void fill_nominal() noexcept {
     nominal_ready_ = false;
     typename Problem::Data d;
@@ -255,6 +330,17 @@ class DdpCatchPlanner {
       nominal_.target_weight[i].setZero();
     }
     nominal_.target_weight[static_cast<std::size_t>(T)].diagonal().setConstant(problem_.weights.position);
+    {
+      // G = d(J(q) qd)/dx at the plan's end, for the hand-velocity part of the target.
+      const Vec<S, 7> q = sol_.x_bar[static_cast<std::size_t>(T)].template head<7>();
+      const Vec<S, 7> qd = sol_.x_bar[static_cast<std::size_t>(T)].template tail<7>();
+      Mat<S, 6, 7> J6;
+      model::tcp_jacobian(model_, d.arm, q, J6);
+      Mat<S, 3, 7> Jv_q;
+      ddp::tcp_jacobian_times_vector_derivative(J6, qd, Jv_q);
+      hand_velocity_jacobian_.template leftCols<7>() = Jv_q;
+      hand_velocity_jacobian_.template rightCols<7>() = J6.template topRows<3>();
+    }
     for (int k = 0; k < T; ++k) {
       const auto i = static_cast<std::size_t>(k);
       nominal_.u_bar[i] = sol_.u_bar[i];
@@ -273,6 +359,7 @@ class DdpCatchPlanner {
     ++nominal_.plan_revision;
     nominal_ready_ = adjust::nominal_finite(nominal_);
     cache_.valid = false;
+    linearisation_stale_ = false;
     if (nominal_ready_) (void)adjust::prepare_sensitivity(nominal_, cache_);
   }
 
@@ -286,6 +373,11 @@ class DdpCatchPlanner {
   adjust::SensitivityWorkspace<S, NX, NU, T> sens_ws_{};
   adjust::PaperWorkspace<S, NX, NU, T> paper_ws_{};
   adjust::Adjustment<S, NX, NU, T> adjustment_{};
+  PlanT trial_{};          // the step control's trial plan
+  S last_step_ = S(1);     // the step length the last adjustment took (0: none lowered the cost)
+  bool linearisation_stale_ = false;
+  Mat<S, 3, NX> hand_velocity_jacobian_ = Mat<S, 3, NX>::Zero();  // d(hand velocity)/dx at the plan's end
+  Vec3<S> hand_velocity_next_ = Vec3<S>::Zero();                   // the adjustment's wanted hand velocity
   BeliefT prior_{};
   BeliefT prior_candidate_{};
   adjust::AdjustStatus last_adjust_ = adjust::AdjustStatus::ok;
