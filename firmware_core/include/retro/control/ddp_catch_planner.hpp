@@ -241,7 +241,7 @@ class DdpCatchPlanner {
     st = adjust::commit_adjustment(nominal_, prior_mut, post_span, adjustment_);
     last_adjust_ = st;
     if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
-    apply_adjustment(plan, S(1), plan);
+    apply_adjustment(plan, S(1), plan.x, plan.u);
     problem_.target_m = target;
     if (method != Method::retro_paper) problem_.hand_velocity_m_s = hand_velocity_next_;
     return PlannerStatus::ready;
@@ -275,17 +275,18 @@ class DdpCatchPlanner {
   }
 
  private:
-  // out = the plan with alpha times the current adjustment: controls clamped into the box, states
-  // rolled out from x[0] by the plan's (exact, linear) dynamics. out may be plan.
-  void apply_adjustment(const PlanT& plan, S alpha, PlanT& out) const noexcept {
+  // (x, u) = the plan with alpha times the current adjustment: controls clamped into the box, states
+  // rolled out from plan.x[0] by the plan's (exact, linear) dynamics. x and u may be the plan's own.
+  void apply_adjustment(const PlanT& plan, S alpha, std::array<Vec<S, NX>, static_cast<std::size_t>(T + 1)>& x,
+                        std::array<Vec<S, NU>, static_cast<std::size_t>(T)>& u) const noexcept {
     for (int k = 0; k < T; ++k) {
       const auto i = static_cast<std::size_t>(k);
-      out.u[i] = (plan.u[i] + alpha * adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
+      u[i] = (plan.u[i] + alpha * adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
     }
-    out.x[0] = plan.x[0];
+    x[0] = plan.x[0];
     for (int k = 0; k < T; ++k) {
       const auto i = static_cast<std::size_t>(k);
-      problem_.step(out.x[i], out.u[i], out.x[i + 1]);
+      problem_.step(x[i], u[i], x[i + 1]);
     }
   }
 
@@ -300,7 +301,7 @@ class DdpCatchPlanner {
   // The catch problem's cost of the plan with alpha times the current adjustment, under `target` and
   // the wanted hand velocity. Bounded: one rollout and one forward kinematics.
   S plan_cost(const PlanT& plan, S alpha, const Vec3<S>& target, const Vec3<S>& hand_velocity) noexcept {
-    apply_adjustment(plan, alpha, trial_);
+    apply_adjustment(plan, alpha, trial_x_, trial_u_);
     Problem p = problem_;
     p.target_m = target;
     p.hand_velocity_m_s = hand_velocity;
@@ -309,9 +310,9 @@ class DdpCatchPlanner {
     S c = S(0);
     for (int k = 0; k < T; ++k) {
       const auto i = static_cast<std::size_t>(k);
-      c += p.running(d, trial_.x[i], trial_.u[i], k, xn);
+      c += p.running(d, trial_x_[i], trial_u_[i], k, xn);
     }
-    c += p.terminal(d, trial_.x[static_cast<std::size_t>(T)]);
+    c += p.terminal(d, trial_x_[static_cast<std::size_t>(T)]);
     return c;
   }
 
@@ -373,7 +374,9 @@ class DdpCatchPlanner {
   adjust::SensitivityWorkspace<S, NX, NU, T> sens_ws_{};
   adjust::PaperWorkspace<S, NX, NU, T> paper_ws_{};
   adjust::Adjustment<S, NX, NU, T> adjustment_{};
-  PlanT trial_{};          // the step control's trial plan
+  // The step control's trial plan (states and controls only: the trials need no gains).
+  std::array<Vec<S, NX>, static_cast<std::size_t>(T + 1)> trial_x_{};
+  std::array<Vec<S, NU>, static_cast<std::size_t>(T)> trial_u_{};
   S last_step_ = S(1);     // the step length the last adjustment took (0: none lowered the cost)
   bool linearisation_stale_ = false;
   Mat<S, 3, NX> hand_velocity_jacobian_ = Mat<S, 3, NX>::Zero();  // d(hand velocity)/dx at the plan's end
