@@ -76,6 +76,8 @@ planner:                        # the DDP catch problem (control/catch_problem.h
   retro_sensitivity:            # step control of the sensitivity form (control/ddp_catch_planner.hpp)
     line_search_steps: 6        # trial lengths 1, 1/2, ..., 2^-(n-1) on the true cost; 0: the plain step
     stale_below_step: 0.25      # a shorter step marks the linearisation stale (controller.retro_relinearise)
+  horizon_steps: 50             # T, the plan's DDP knots (dt = time to intercept / T): 25, 50 or 100, the
+                                # values the tools are built for (50: the firmware's); `retro sweep --horizon`
 
 tracker:                        # the EKF ball tracker (belief/ball_tracker.hpp)
   measurement_sigma_m: 0.003    # m, camera noise assumed by the filter (1 sigma per axis)

@@ -16,7 +16,19 @@
 
 namespace retro::tools {
 
-inline constexpr int kCatchHorizon = 50;  // DDP knots of the catch plan (compile-time horizon T)
+// The DDP knots T of the catch plan. T sizes the planner's and the controller's fixed-size storage (a
+// template parameter of DdpCatchPlanner and CatchingController), so run_catch is built once per
+// supported T and picks one per run from planner.horizon_steps. Each T adds one instantiation of the
+// planner, controller and run loop to catch_sim.cpp (compile time), hence a short list.
+inline constexpr int kDefaultCatchHorizon = 50;  // the firmware's and every run's T unless configured
+inline constexpr int kCatchHorizons[] = {25, 50, 100};
+[[nodiscard]] constexpr bool is_catch_horizon(int t) noexcept {
+  for (const int h : kCatchHorizons)
+    if (h == t) return true;
+  return false;
+}
+// "25, 50, 100" (for messages and --help).
+[[nodiscard]] std::string catch_horizons_text();
 
 struct CatchConfig {
   control::ControllerSettings<double> controller{};
@@ -25,6 +37,7 @@ struct CatchConfig {
   belief::BallTrackerModel<double> tracker{};
   sim::SimConfig sim{};
   sim::BallThrow default_throw = default_catch_throw();
+  int horizon_steps = kDefaultCatchHorizon;  // planner.horizon_steps: the plan's T (one of kCatchHorizons)
   double duration_s = 2.5;  // s of simulated time per throw
   std::uint64_t seed = 1;   // run seed (sensor noise) of the default throw
 
@@ -140,7 +153,8 @@ struct ThrowSummary {
 // `trace` (optional) receives one row per tick. Never throws for bad input: status says what failed.
 // `backend`: the same controller, runner, plant, camera and random stream either way; over CAN the
 // master's start-up and the drives' power sequence come first (the plant is braked until every drive is
-// operation enabled), and the status also names a trip (", trip <reason>").
+// operation enabled), and the status also names a trip (", trip <reason>"). The planner has
+// cfg.horizon_steps knots (an unsupported value: status "invalid_settings: planner.horizon_steps ...").
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
                        ArmBackend backend = ArmBackend::direct);

@@ -9,10 +9,12 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "retro/hal/controller_task.hpp"
 #include "retro/model/kinematics.hpp"
@@ -23,8 +25,16 @@
 
 namespace retro::tools {
 
-using Planner = control::DdpCatchPlanner<double, kCatchHorizon>;
-using Controller = control::CatchingController<Planner, model::ArmModel<double>, model::ArmData<double>>;
+template <int T>
+using Planner = control::DdpCatchPlanner<double, T>;
+template <int T>
+using Controller = control::CatchingController<Planner<T>, model::ArmModel<double>, model::ArmData<double>>;
+
+std::string catch_horizons_text() {
+  std::string s;
+  for (const int h : kCatchHorizons) s += (s.empty() ? "" : ", ") + std::to_string(h);
+  return s;
+}
 
 sim::BallThrow CatchConfig::default_catch_throw() { return sim::reference_catch_throw(); }
 
@@ -288,6 +298,13 @@ void read_config(Section& top, CatchConfig& c) {
     q.integer("line_search_steps", p.adjust_line_search_steps, 0, 30);
     q.number("stale_below_step", p.stale_below_step, 0.0, 1.0);
     q.finish();
+    // Range-checked as an integer first (the generic message), then against the compiled-in list: the
+    // planner exists only for those T (see kCatchHorizons).
+    s.integer("horizon_steps", c.horizon_steps, 1, 100000);
+    if (!is_catch_horizon(c.horizon_steps))
+      throw ConfigError{where(top.source(), s.node("horizon_steps"), "planner.horizon_steps") + "unsupported value " +
+                        std::to_string(c.horizon_steps) + " (the planner is built for T = " + catch_horizons_text() +
+                        ")"};
     s.finish();
   }
   {
@@ -375,18 +392,20 @@ std::int64_t steady_ns() noexcept {
 }
 
 // The world objects of one run (large: keep them on the heap, built once per run before the loop).
+template <int T>
 struct World {
   model::ArmModel<double> arm = model::make_panda<double>();
   model::ArmData<double> data{};
-  std::unique_ptr<Planner> planner;
-  std::unique_ptr<Controller> controller;
+  std::unique_ptr<Planner<T>> planner;
+  std::unique_ptr<Controller<T>> controller;
 };
 
 // Wraps the controller task: times it, and records the plant truth for the summary and the trace.
+template <int T>
 class InstrumentedTask final : public hal::PeriodicTask {
  public:
-  InstrumentedTask(hal::ControllerTask<Controller>& inner, Controller& c, sim::LockstepRunner& runner,
-                   World& world, const CatchConfig& cfg, std::vector<TraceRow>* trace)
+  InstrumentedTask(hal::ControllerTask<Controller<T>>& inner, Controller<T>& c, sim::LockstepRunner& runner,
+                   World<T>& world, const CatchConfig& cfg, std::vector<TraceRow>* trace)
       : inner_(inner), c_(c), runner_(runner), world_(world), cfg_(cfg), trace_(trace) {}
 
   hal::TickOutcome tick(hal::Nanoseconds now) noexcept override {
@@ -475,10 +494,10 @@ class InstrumentedTask final : public hal::PeriodicTask {
   bool terminal_done_ = false;
 
  private:
-  hal::ControllerTask<Controller>& inner_;
-  Controller& c_;
+  hal::ControllerTask<Controller<T>>& inner_;
+  Controller<T>& c_;
   sim::LockstepRunner& runner_;
-  World& world_;
+  World<T>& world_;
   const CatchConfig& cfg_;
   std::vector<TraceRow>* trace_;
   Eigen::Matrix<double, 7, 1> prev_qd_cmd_ = Eigen::Matrix<double, 7, 1>::Zero();
@@ -496,16 +515,16 @@ sim::SimConfig catch_sim_config(const CatchConfig& cfg) {
   return sc;
 }
 
-ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
-                       ArmBackend backend) {
-  ThrowSummary s;
-  s.scenario = scenario_name;
-  s.method = control::to_string(method);
-  World world;
-  world.planner = std::make_unique<Planner>(world.arm);
+namespace {
+
+// run_catch at horizon T; `s` has the scenario and method names.
+template <int T>
+ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
+                          control::Method method, std::vector<TraceRow>* trace, ArmBackend backend, ThrowSummary s) {
+  World<T> world;
+  world.planner = std::make_unique<Planner<T>>(world.arm);
   world.planner->configure(cfg.planner);
-  world.controller = std::make_unique<Controller>(*world.planner, world.arm, world.data);
+  world.controller = std::make_unique<Controller<T>>(*world.planner, world.arm, world.data);
   if (!configure_catch_controller(*world.controller, cfg, method, ball_throw)) {
     s.status = "invalid_settings";
     return s;
@@ -539,8 +558,8 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
   }
   hal::Arm& arm = runner->arm();
 #endif
-  hal::ControllerTask<Controller> task(*world.controller, arm, runner->ball_sensor(), runner->clock(), &steady_ns);
-  InstrumentedTask inst(task, *world.controller, *runner, world, cfg, trace);
+  hal::ControllerTask<Controller<T>> task(*world.controller, arm, runner->ball_sensor(), runner->clock(), &steady_ns);
+  InstrumentedTask<T> inst(task, *world.controller, *runner, world, cfg, trace);
   if (trace != nullptr) trace->reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
   inst.tick_us_.reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
   sim::RunOptions opt;
@@ -600,6 +619,32 @@ ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw,
   if (!rr.ok()) s.status += ": " + rr.message;
   if (s.can && s.can->trip_reason != "none") s.status += ", trip " + s.can->trip_reason;
   return s;
+}
+
+// One instantiation of run_catch_at per entry of kCatchHorizons; the fold stops at the first match.
+template <std::size_t... I>
+ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg, const sim::BallThrow& ball_throw,
+                              std::uint64_t seed, control::Method method, std::vector<TraceRow>* trace,
+                              ArmBackend backend, ThrowSummary s) {
+  const bool ran = ((cfg.horizon_steps == kCatchHorizons[I] &&
+                     (s = run_catch_at<kCatchHorizons[I]>(cfg, ball_throw, seed, method, trace, backend, s), true)) ||
+                    ...);
+  if (!ran)  // parse_catch_config refuses these; a config built in code may still hold one
+    s.status = "invalid_settings: planner.horizon_steps " + std::to_string(cfg.horizon_steps) + " (supported: " +
+               catch_horizons_text() + ")";
+  return s;
+}
+
+}  // namespace
+
+ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
+                       control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
+                       ArmBackend backend) {
+  ThrowSummary s;
+  s.scenario = scenario_name;
+  s.method = control::to_string(method);
+  return dispatch_horizon(std::make_index_sequence<std::size(kCatchHorizons)>{}, cfg, ball_throw, seed, method, trace,
+                          backend, std::move(s));
 }
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows) {

@@ -13,7 +13,7 @@
 
 namespace retro::tools {
 
-using TimingPlanner = control::DdpCatchPlanner<double, kCatchHorizon>;
+using TimingPlanner = control::DdpCatchPlanner<double, kDefaultCatchHorizon>;
 using TimingController =
     control::CatchingController<TimingPlanner, model::ArmModel<double>, model::ArmData<double>>;
 
@@ -137,6 +137,10 @@ std::string TimingRig::reset(const TimingThrow& t, std::uint32_t throw_index, No
   seen_events_ = 0;
   Impl& w = *impl_;
   const CatchConfig& cfg = t.cfg;
+  // The harness times the firmware's T only (one instantiation; see kCatchHorizons): refuse another
+  // rather than time a different planner than the config names.
+  if (cfg.horizon_steps != kDefaultCatchHorizon)
+    return "invalid_settings: retro timing runs at planner.horizon_steps " + std::to_string(kDefaultCatchHorizon);
   // As run_catch (catch_sim.cpp) builds a throw: the same objects, settings and tracker model.
   w.task.reset();
   w.controller.reset();

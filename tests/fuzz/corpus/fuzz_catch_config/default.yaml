@@ -22,12 +22,17 @@ controller:
   plan_iterations_per_tick: 2   # DDP iterations per 1 kHz tick (time slicing: no tick overruns)
   plan_max_ticks: 60            # ticks of planning before the plan starts (the plan starts this far ahead)
   warm_iterations: 2            # warm_start_mpc: DDP iterations per camera frame (one per tick)
+  retro_relinearise: true       # retro_sensitivity: a warm re-plan (warm_iterations) after an adjustment whose step was shortened
   min_horizon_s: 0.08           # s: no adjustment or re-plan closer than this to the intercept
   catch_window_s: 0.15          # s: `catching` state from t_intercept - window to t_intercept + window
-  retreat_duration_s: 1.0       # s: minimum-jerk return to q_home after the catch window
+  retreat_duration_s: 1.0       # s: minimum-jerk return to q_home after the catch window (at least: stretched to 90 % of the limits)
   give_up_after_s: 3.0          # s after the track started without a plan: back to idle
   joint_stale_s: 0.005          # s: joint state not refreshed for this long -> safe stop
   ball_stale_s: 0.2             # s: no camera frame for this long while planning/executing -> safe stop
+  joint_jump_rad: 0.01          # rad: a joint moving more than this + max_joint_speed_rad_s * dt between
+  max_joint_speed_rad_s: 3.0    #   two samples is an encoder jump -> safe stop (joint_state_jump)
+  reference_bandwidth_rad_s: 20 # rad/s: the commanded state converges to a joint reference (hold, retreat) critically damped at this bandwidth
+  torque_rate_jerk_share: 0.5   # torque interface: rate of M(q) x commanded acceleration <= share x dtau_max, what the torque rate limit can follow (0: off)
   tracking:                     # inner law of the torque interface: qdd = qdd_ref + kp e + kd e'
     kp: [400, 400, 400, 400, 400, 400, 400]   # 1/s^2
     kd: [40, 40, 40, 40, 40, 40, 40]          # 1/s
@@ -68,6 +73,11 @@ planner:                        # the DDP catch problem (control/catch_problem.h
     p_min: 1.0e-6               # floor of the passive-dynamics entries p(o_t)
     step_scale: 1               # multiplies delta u (1 = the paper)
     metric: q_uu                # q_uu (one-step Newton) | cost_hessian (the paper's R = l_uu)
+  retro_sensitivity:            # step control of the sensitivity form (control/ddp_catch_planner.hpp)
+    line_search_steps: 6        # trial lengths 1, 1/2, ..., 2^-(n-1) on the true cost; 0: the plain step
+    stale_below_step: 0.25      # a shorter step marks the linearisation stale (controller.retro_relinearise)
+  horizon_steps: 50             # T, the plan's DDP knots (dt = time to intercept / T): 25, 50 or 100, the
+                                # values the tools are built for (50: the firmware's); `retro sweep --horizon`
 
 tracker:                        # the EKF ball tracker (belief/ball_tracker.hpp)
   measurement_sigma_m: 0.003    # m, camera noise assumed by the filter (1 sigma per axis)
