@@ -55,11 +55,11 @@ std::string without_timing(const std::string& path) {
   return out;
 }
 
-TEST(SweepCommand, HelpNamesTheOptionsAndTheCompileTimeHorizon) {
+TEST(SweepCommand, HelpNamesTheOptionsAndTheSupportedHorizons) {
   const ToolRun r = run_tool("sweep --help");
   EXPECT_EQ(r.status, 0) << r.out;
-  for (const char* s : {"--throws", "--methods", "--kl-threshold", "--eta", "--noise-std", "--jobs", "--shard",
-                        "--progress", "merge", "kCatchHorizon"})
+  for (const char* s : {"--throws", "--methods", "--kl-threshold", "--eta", "--noise-std", "--horizon", "--jobs",
+                        "--shard", "--progress", "merge", "25, 50, 100"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   const ToolRun m = run_tool("sweep merge --help");
   EXPECT_EQ(m.status, 0) << m.out;
@@ -109,6 +109,52 @@ TEST(SweepCommand, RowsEqualRetroSimRunsOfTheSameThrows) {
     ++compared;
   }
   EXPECT_EQ(compared, 4);
+}
+
+// The horizon T is a grid point like the others: rows carry it, the regret is against the oracle at the
+// same T, a row equals `retro sim` with planner.horizon_steps in the config, and --horizon 50 (the
+// default T) gives the table of a sweep without --horizon.
+TEST(SweepCommand, HorizonIsAGridPointWithItsOwnOracle) {
+  const std::string csv = tmp_path("sweep_hz.csv"), def = tmp_path("sweep_hz_default.csv"),
+                    at50 = tmp_path("sweep_hz_50.csv"), cfg = tmp_path("sweep_hz25.yaml");
+  const ToolRun r = run_tool("sweep --throws 1 --seed 7 --methods oracle,retro_sensitivity --horizon 25,100 -o " + csv);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const Table t = read_table(csv);
+  ASSERT_EQ(t.rows.size(), 4u) << r.out;  // 1 throw x 2 methods x 2 points
+  const std::size_t c_h = t.col("horizon_steps"), c_point = t.col("point"), c_method = t.col("method"),
+                    c_cost = t.col("cost"), c_cc = t.col("control_cost"), c_regret = t.col("regret"),
+                    c_ccd = t.col("control_cost_difference");
+  std::map<std::pair<std::string, std::string>, std::vector<std::string>> by;  // (T, method) -> row
+  for (const auto& row : t.rows) {
+    EXPECT_EQ(row[c_point], row[c_h] == "25" ? "0" : "1");
+    by[{row[c_h], row[c_method]}] = row;
+  }
+  ASSERT_EQ(by.size(), 4u);
+  auto at = [&](const std::string& h, const std::string& m) -> const std::vector<std::string>& { return by.at({h, m}); };
+  for (const char* h : {"25", "100"}) {
+    const auto& o = at(h, "oracle");
+    const auto& m = at(h, "retro_sensitivity");
+    EXPECT_EQ(std::stod(o[c_regret]), 0.0);
+    EXPECT_EQ(std::stod(m[c_regret]), std::stod(m[c_cost]) - std::stod(o[c_cost])) << "T " << h;
+    EXPECT_EQ(std::stod(m[c_ccd]), std::stod(m[c_cc]) - std::stod(o[c_cc])) << "T " << h;
+  }
+  // T changes the runs (else the column would be decoration)
+  EXPECT_NE(at("25", "oracle")[c_cost], at("100", "oracle")[c_cost]);
+  // the T = 25 rows are `retro sim` runs with planner.horizon_steps: 25
+  write_file(cfg, "planner:\n  horizon_steps: 25\n");
+  const ToolRun sim = run_tool("sim --random 1 --seed 7 --method retro_sensitivity --regret --json --config " + cfg, true);
+  ASSERT_EQ(sim.status, 0) << sim.out;
+  const auto j = nlohmann::json::parse(lines_of(sim.out).at(0));
+  EXPECT_EQ(std::stod(at("25", "retro_sensitivity")[c_cost]), j["cost"].get<double>());
+  EXPECT_EQ(std::stod(at("25", "retro_sensitivity")[c_regret]), j["regret"].get<double>());
+  // the default T is 50, and --horizon 50 changes nothing else
+  const std::string common = "sweep --throws 1 --seed 7 --methods oracle,warm_start_mpc ";
+  ASSERT_EQ(run_tool(common + "-o " + def).status, 0);
+  ASSERT_EQ(run_tool(common + "--horizon 50 -o " + at50).status, 0);
+  const Table d = read_table(def);
+  ASSERT_EQ(d.rows.size(), 2u);
+  for (const auto& row : d.rows) EXPECT_EQ(row[d.col("horizon_steps")], "50");
+  EXPECT_EQ(without_timing(def), without_timing(at50));
 }
 
 TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
@@ -161,11 +207,27 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   expect_merge_error(with_field(0, "caught", "2"), bad + ":2: caught: expected an integer in [0, 1], got '2'");
   expect_merge_error(with_field(0, "method", "nonsense"), bad + ":2: method: unknown method 'nonsense'");
   expect_merge_error(with_field(1, "job", "-1"), bad + ":3: job: expected an integer");
-  expect_merge_error(lines[0] + "\n" + lines[1] + "\n1,0,0\n", bad + ":3: row: expected 24 fields, got 3");
+  expect_merge_error(with_field(0, "horizon_steps", "0"), bad + ":2: horizon_steps: expected at least 1 knot, got 0");
+  expect_merge_error(lines[0] + "\n" + lines[1] + "\n1,0,0\n", bad + ":3: row: expected 25 fields, got 3");
   std::string header = lines[0];
   header.replace(header.find("caught"), 6, "catched");
-  expect_merge_error(header + "\n" + lines[1] + "\n", bad + ":1: header: expected column 'caught' (column 10), got 'catched'");
+  expect_merge_error(header + "\n" + lines[1] + "\n", bad + ":1: header: expected column 'caught' (column 11), got 'catched'");
   expect_merge_error("", bad + ":1: header: empty file");
+  // a table from before horizon_steps (the same columns without it) is read, its rows at T = 50
+  {
+    const std::size_t c_h = t.col("horizon_steps");
+    std::string old;
+    for (const auto& f : std::vector<std::vector<std::string>>{t.header, t.rows[0], t.rows[1]}) {
+      for (std::size_t i = 0; i < f.size(); ++i)
+        if (i != c_h) old += (old.empty() || old.back() == '\n' ? "" : ",") + f[i];
+      old += "\n";
+    }
+    write_file(bad, old);
+    std::remove(out.c_str());
+    const ToolRun rm = run_tool("sweep merge " + bad + " -o " + out);
+    ASSERT_EQ(rm.status, 0) << rm.out;
+    EXPECT_EQ(without_timing(out), without_timing(good));
+  }
   // overlapping shards
   write_file(bad, read_file(good));
   ToolRun r = run_tool("sweep merge " + good + " " + bad + " -o " + out);
@@ -173,13 +235,18 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   EXPECT_NE(r.out.find(bad + ":2: job: job 0 appears twice (also in " + good + ")"), std::string::npos) << r.out;
 
   // bad arguments: exit 1, the option and field named, an existing output untouched
+  const std::string bad_cfg = tmp_path("sweep_bad_horizon.yaml");
+  write_file(bad_cfg, "planner:\n  horizon_steps: 64\n");
   write_file(out, "keep");
   struct Case {
     std::string args, message;
   };
   for (const Case& c : {Case{"--kl-threshold 0.5,-1", "controller.kl_threshold"}, Case{"--eta 0", "planner.retro_paper.eta"},
                         Case{"--noise-std 2", "camera.noise_std_m"}, Case{"--shard 2/2", "--shard"},
-                        Case{"--shard x", "--shard"}, Case{"--methods oracle,nonsense", "--methods: unknown method 'nonsense'"}}) {
+                        Case{"--shard x", "--shard"}, Case{"--methods oracle,nonsense", "--methods: unknown method 'nonsense'"},
+                        Case{"--horizon 50,30", "planner.horizon_steps: unsupported value 30 (the planner is built for T = 25, 50, 100)"},
+                        Case{"--horizon 0", "planner.horizon_steps: value 0 outside [1, 100000]"},
+                        Case{"--config " + bad_cfg, bad_cfg + ":2:18: planner.horizon_steps: unsupported value 64"}}) {
     r = run_tool("sweep --throws 1 " + c.args + " -o " + out);
     EXPECT_EQ(r.status, 1) << c.args << "\n" << r.out;
     EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << "\n" << r.out;

@@ -3,8 +3,11 @@
 // and `retro sweep merge`. Columns (in this order, the header line names them):
 //
 //   job, point, throw, seed, method, kl_threshold, eta, noise_std_m,         which run (the sweep's job index)
+//   horizon_steps,                                                           and its parameter point
 //   scenario, caught, miss_distance_m, ..., controller_state, status         the ThrowSummary (retro sim --json)
 //
+// Tables written before horizon_steps existed (the same columns without it) are still read: every run then
+// had the compile-time T = 50 (kDefaultCatchHorizon), which is what their rows get.
 // `caught` is 1 or 0; `regret` and `control_cost_difference` are empty when the table has no oracle row
 // for the same throw and parameter point. Numbers are written in round-trip form (%.17g), so reading and
 // writing a table again gives the same bytes. Fields containing ',' or '"' are quoted ("" for a quote).
@@ -24,11 +27,14 @@ struct SweepRow {
   double kl_threshold = 0;        // controller.kl_threshold (lambda), nats
   double eta = 0;                 // planner.retro_paper.eta (temperature, cost units)
   double noise_std_m = 0;         // camera.noise_std_m, m
+  int horizon_steps = kDefaultCatchHorizon;  // planner.horizon_steps, the plan's T (knots)
   ThrowSummary summary;
   int source_line = 0;            // read_sweep_table: the line it came from (for messages); not written
 };
 
 [[nodiscard]] std::vector<std::string> sweep_columns();
+// The columns of the tables written before horizon_steps (read as T = kDefaultCatchHorizon).
+[[nodiscard]] std::vector<std::string> legacy_sweep_columns();
 
 // Written to <path>.tmp, then renamed. Empty on success, else the error.
 [[nodiscard]] std::string write_sweep_table(const std::string& path, const std::vector<SweepRow>& rows);

@@ -2,13 +2,15 @@
 //
 //   retro sweep --throws 20 --seed 3 -o out/sweep.csv                     20 throws x the 5 methods
 //   retro sweep --throws 20 --kl-threshold 0.1,0.5,2 --methods retro,oracle -o out/kl.csv
+//   retro sweep --throws 100 --horizon 25,50,100 -o out/hz.csv              the planner's T (issue #7)
 //   retro sweep --throws 200 --jobs 2 --shard 0/2 -o a.csv   (and --shard 1/2 -o b.csv elsewhere)
 //   retro sweep merge a.csv b.csv -o all.csv
 //
 // The throws are exactly those of `retro sim --random N --seed S` (the same generator, in the same order,
 // run seed S + i for throw i). Every run builds its own world (arm model, planner, controller, plant), so
 // runs share no mutable state and a table does not depend on --jobs (apart from the measured compute
-// times). The planner's horizon T is the compile-time constant kCatchHorizon: it cannot be swept here.
+// times). The planner's horizon T (planner.horizon_steps) takes the values the tools are built for
+// (kCatchHorizons); each is a parameter point, so every T has its own oracle rows and regret.
 #include <CLI/CLI.hpp>
 
 #include <unistd.h>
@@ -36,6 +38,7 @@ constexpr const char* kAllMethods[] = {"oracle", "multi_run_ddp", "warm_start_mp
 struct Point {
   CatchConfig cfg;
   double kl_threshold = 0, eta = 0, noise_std_m = 0;
+  int horizon_steps = 0;
 };
 
 struct Job {
@@ -94,12 +97,12 @@ int run_sweep(int argc, char** argv) {
   CLI::App app{
       "Monte Carlo over randomized throws x methods x a parameter grid; one CSV row per throw x method x point.\n"
       "The throws are those of `retro sim --random N --seed S`. Parameter lists are comma separated; their\n"
-      "Cartesian product is the grid (a parameter not given keeps the config's value). The planner's horizon\n"
-      "T is the compile-time constant kCatchHorizon = " +
-          std::to_string(retro::tools::kCatchHorizon) +
-          " knots (host_tools/include/retro_tools/catch_sim.hpp), so it\n"
-          "cannot be swept at run time. The table is the same for any --jobs (except the measured compute\n"
-          "times tick_us_median, tick_us_max, compute_ms_total). Combine shards with `retro sweep merge`.",
+      "Cartesian product is the grid (a parameter not given keeps the config's value). --horizon sweeps the\n"
+      "planner's T (planner.horizon_steps, knots): the values the planner is built for, " +
+          retro::tools::catch_horizons_text() +
+          ".\nRegret is against the oracle at the same grid point (the same T). The table is the same for any\n"
+          "--jobs (except the measured compute times tick_us_median, tick_us_max, compute_ms_total). Combine\n"
+          "shards with `retro sweep merge`.",
       "retro sweep"};
   std::string config_path, output, shard_text;
   int throws = 10;
@@ -107,6 +110,7 @@ int run_sweep(int argc, char** argv) {
   std::uint64_t seed = 0;
   std::vector<std::string> method_names;
   std::vector<double> kl_values, eta_values, noise_values;
+  std::vector<int> horizon_values;
   bool progress = false;
   app.add_option("--config", config_path, "YAML config (default: the built-in defaults, host_tools/configs/default.yaml)")
       ->check(CLI::ExistingFile);
@@ -120,6 +124,10 @@ int run_sweep(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--eta", eta_values, "planner.retro_paper.eta values (temperature of the paper form)")->delimiter(',');
   app.add_option("--noise-std", noise_values, "camera.noise_std_m values (m, per-axis camera noise)")->delimiter(',');
+  app.add_option("--horizon", horizon_values,
+                 "planner.horizon_steps values (the plan's T, knots; built for " + retro::tools::catch_horizons_text() +
+                     "), e.g. 25,50,100")
+      ->delimiter(',');
   app.add_option("--jobs,-j", jobs, "runs in parallel (threads; default 1)")->check(CLI::Range(1u, 256u));
   app.add_option("--shard", shard_text, "i/N: run only the jobs with index % N == i (0 <= i < N)");
   app.add_option("-o,--output", output, "the CSV table to write (temporary file, then renamed)");
@@ -169,26 +177,30 @@ int run_sweep(int argc, char** argv) {
   if (kl_values.empty()) kl_values.push_back(base.controller.kl_threshold);
   if (eta_values.empty()) eta_values.push_back(base.planner.paper.eta);
   if (noise_values.empty()) noise_values.push_back(base.sim.camera.noise_std_m);
+  if (horizon_values.empty()) horizon_values.push_back(base.horizon_steps);
 
-  // the grid: every combination, kl_threshold slowest
+  // the grid: every combination, kl_threshold slowest, the horizon fastest (one T: the points of before)
   std::vector<Point> points;
   for (double kl : kl_values)
     for (double eta : eta_values)
-      for (double noise : noise_values) {
-        Point p;
-        p.cfg = base;
-        std::string err = retro::tools::set_config_number("--kl-threshold", "controller.kl_threshold", kl, p.cfg);
-        if (err.empty()) err = retro::tools::set_config_number("--eta", "planner.retro_paper.eta", eta, p.cfg);
-        if (err.empty()) err = retro::tools::set_config_number("--noise-std", "camera.noise_std_m", noise, p.cfg);
-        if (!err.empty()) {
-          std::fprintf(stderr, "retro sweep: %s\n", err.c_str());
-          return 1;
+      for (double noise : noise_values)
+        for (int horizon : horizon_values) {
+          Point p;
+          p.cfg = base;
+          std::string err = retro::tools::set_config_number("--kl-threshold", "controller.kl_threshold", kl, p.cfg);
+          if (err.empty()) err = retro::tools::set_config_number("--eta", "planner.retro_paper.eta", eta, p.cfg);
+          if (err.empty()) err = retro::tools::set_config_number("--noise-std", "camera.noise_std_m", noise, p.cfg);
+          if (err.empty()) err = retro::tools::set_config_number("--horizon", "planner.horizon_steps", horizon, p.cfg);
+          if (!err.empty()) {
+            std::fprintf(stderr, "retro sweep: %s\n", err.c_str());
+            return 1;
+          }
+          p.kl_threshold = kl;
+          p.eta = eta;
+          p.noise_std_m = noise;
+          p.horizon_steps = horizon;
+          points.push_back(std::move(p));
         }
-        p.kl_threshold = kl;
-        p.eta = eta;
-        p.noise_std_m = noise;
-        points.push_back(std::move(p));
-      }
 
   // the throws of `retro sim --random N --seed S`
   const std::uint64_t base_seed = seed_opt->count() > 0 ? seed : base.seed;
@@ -246,6 +258,7 @@ int run_sweep(int argc, char** argv) {
     r.kl_threshold = points[j.point].kl_threshold;
     r.eta = points[j.point].eta;
     r.noise_std_m = points[j.point].noise_std_m;
+    r.horizon_steps = points[j.point].horizon_steps;
     r.summary = std::move(summaries[k]);
   }
   retro::tools::fill_regret(rows);

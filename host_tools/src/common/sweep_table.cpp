@@ -103,10 +103,19 @@ class RowReader {
 
 }  // namespace
 
+// Where horizon_steps sits in sweep_columns (with the other parameter columns).
+constexpr std::size_t kHorizonColumn = 8;
+
+std::vector<std::string> legacy_sweep_columns() {
+  std::vector<std::string> c = sweep_columns();
+  c.erase(c.begin() + static_cast<std::ptrdiff_t>(kHorizonColumn));
+  return c;
+}
+
 std::vector<std::string> sweep_columns() {
   return {"job",          "point",        "throw",          "seed",
           "method",       "kl_threshold", "eta",            "noise_std_m",
-          "scenario",     "caught",       "miss_distance_m", "intercept_time_s",
+          "horizon_steps", "scenario",     "caught",       "miss_distance_m", "intercept_time_s",
           "adjustments",  "replans",      "tick_us_median", "tick_us_max",
           "compute_ms_total", "regret",   "control_cost_difference", "cost",
           "control_cost", "relative_speed_mps", "controller_state", "status"};
@@ -123,7 +132,8 @@ std::string write_sweep_table(const std::string& path, const std::vector<SweepRo
     for (const auto& r : rows) {
       const ThrowSummary& s = r.summary;
       f << r.job << ',' << r.point << ',' << r.throw_index << ',' << r.seed << ',' << quote(s.method) << ','
-        << num(r.kl_threshold) << ',' << num(r.eta) << ',' << num(r.noise_std_m) << ',' << quote(s.scenario) << ','
+        << num(r.kl_threshold) << ',' << num(r.eta) << ',' << num(r.noise_std_m) << ',' << r.horizon_steps << ','
+        << quote(s.scenario) << ','
         << (s.caught ? 1 : 0) << ',' << num(s.miss_distance_m) << ',' << num(s.intercept_time_s) << ','
         << s.adjustments << ',' << s.replans << ',' << num(s.tick_us_median) << ',' << num(s.tick_us_max) << ','
         << num(s.compute_ms_total) << ',' << (s.regret ? num(*s.regret) : "") << ','
@@ -148,11 +158,14 @@ std::string write_sweep_table(const std::string& path, const std::vector<SweepRo
 std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& rows_out) {
   std::ifstream f(path);
   if (!f) return path + ": cannot open the sweep table";
-  const auto cols = sweep_columns();
   std::string line;
   std::vector<std::string> fields;
   if (!std::getline(f, line)) return path + ":1: header: empty file (expected the sweep table header)";
   if (!split_csv(line, fields)) return path + ":1: header: unterminated quote";
+  // a table from before horizon_steps: the same columns without it; anything else is checked against
+  // (and its messages name) the current columns
+  const bool legacy = fields == legacy_sweep_columns();
+  const auto cols = legacy ? legacy_sweep_columns() : sweep_columns();
   for (std::size_t i = 0; i < cols.size(); ++i) {
     if (i >= fields.size())
       return path + ":1: header: missing column '" + cols[i] + "' (column " + std::to_string(i + 1) + ")";
@@ -188,6 +201,12 @@ std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& row
       r.kl_threshold = rd.number(k++);
       r.eta = rd.number(k++);
       r.noise_std_m = rd.number(k++);
+      // any T is readable (a table may come from a build with other kCatchHorizons); 0 is never a plan
+      if (!legacy) {
+        r.horizon_steps = static_cast<int>(rd.unsigned_integer(k, 1000000));
+        if (r.horizon_steps < 1) throw FieldError{rd.where(k) + "expected at least 1 knot, got 0"};
+        ++k;
+      }
       s.scenario = rd.text(k++);
       s.caught = rd.unsigned_integer(k++, 1) == 1;
       s.miss_distance_m = rd.number(k++);
