@@ -3,6 +3,7 @@
 // (exit 1 naming the file, line and field, no PNG written).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -76,6 +77,38 @@ TEST(PlotCommand, SweepFiguresWithTheTablesCounts) {
   EXPECT_TRUE(is_png(prefix2 + "-vs-eta.png"));
 }
 
+// A sweep over the horizon T gives the regret-vs-T figure; its summary lists, per method and T, the
+// medians of the table's regret and control-cost difference (one throw: the row's values) and the count.
+TEST(PlotCommand, RegretVsHorizonFigureFromAHorizonSweep) {
+  const std::string csv = tmp_path("plot_hz.csv"), prefix = tmp_path("plot_hz");
+  std::remove((prefix + "-regret-vs-horizon.png").c_str());
+  ASSERT_EQ(run_tool("sweep --throws 1 --seed 3 --methods oracle,warm_start_mpc --horizon 25,50 -o " + csv).status, 0);
+  const ToolRun r = run_tool("plot " + csv + " -o " + prefix);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(is_png(prefix + "-regret-vs-horizon.png")) << r.out;
+  const auto lines = lines_of(read_file(csv));
+  const auto header = split(lines[0]);
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  ASSERT_EQ(lines.size(), 5u);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const auto f = split(lines[i]);
+    char regret[64], ccd[64];
+    std::snprintf(regret, sizeof regret, "%.9g", std::stod(f[col("regret")]));
+    std::snprintf(ccd, sizeof ccd, "%.9g", std::stod(f[col("control_cost_difference")]));
+    const std::string expect = f[col("method")] + " T=" + f[col("horizon_steps")] + ": median regret " + regret +
+                               ", median control-cost difference " + ccd + ", caught " + f[col("caught")] + " of 1";
+    EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out;
+  }
+  // one T: no such figure
+  const std::string one = tmp_path("plot_hz_one.csv"), prefix1 = tmp_path("plot_hz_one");
+  std::remove((prefix1 + "-regret-vs-horizon.png").c_str());
+  ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle,warm_start_mpc -o " + one).status, 0);
+  ASSERT_EQ(run_tool("plot " + one + " -o " + prefix1).status, 0);
+  EXPECT_FALSE(exists(prefix1 + "-regret-vs-horizon.png"));
+}
+
 TEST(PlotCommand, MalformedInputNamesFileLineAndField) {
   const std::string csv = tmp_path("plot_good.csv"), bad = tmp_path("plot_bad.csv"), png = tmp_path("plot_bad.png");
   ASSERT_EQ(run_tool("sim --trace " + csv).status, 0);
@@ -133,7 +166,8 @@ TEST(PlotCommand, MalformedInputNamesFileLineAndField) {
   ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle -o " + table).status, 0);
   const auto t = lines_of(read_file(table));
   auto f = split(t[1]);
-  f[9] = "yes";  // caught
+  const auto h = split(t[0]);
+  f[static_cast<std::size_t>(std::find(h.begin(), h.end(), "caught") - h.begin())] = "yes";
   std::string row;
   for (std::size_t k = 0; k < f.size(); ++k) row += (k ? "," : "") + f[k];
   expect_error(t[0] + "\n" + row + "\n", bad + ":2: caught: expected an integer in [0, 1], got 'yes'");

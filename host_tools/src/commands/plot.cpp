@@ -2,7 +2,8 @@
 //
 //   retro plot out/catch.csv -o out/catch.png      a trace of `retro sim --trace` (the `retro sim --plot` figure)
 //   retro plot out/sweep.csv -o out/sweep          a table of `retro sweep`: out/sweep-success.png,
-//                                                  out/sweep-compute.png, out/sweep-vs-<parameter>.png
+//                                                  out/sweep-compute.png, out/sweep-vs-<parameter>.png,
+//                                                  out/sweep-regret-vs-horizon.png (T swept, issue #7)
 //
 // The kind of input is recognised from its header line. The trace figure is write_trace_plot's (the same
 // code as `retro sim --plot`). Every PNG is written to a temporary name and renamed.
@@ -206,6 +207,77 @@ std::string param_script(const std::vector<SweepRow>& rows, const Param& p, std:
   return g.str();
 }
 
+// The middle value (the mean of the two middle values for an even count); NaN for none.
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const std::size_t h = v.size() / 2;
+  return v.size() % 2 == 1 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+// The paper's third result: median regret and median control-cost difference against the oracle (at the
+// same T: fill_regret pairs rows of the same point) per method against the planner's horizon T, over
+// the throws and the other parameters; a first panel gives the catch rate. Medians, not means: a few
+// missed throws have regrets orders of magnitude above the rest and would set a mean alone. The oracle
+// (zero by definition) is left out of the regret panels but listed in the summary.
+std::string horizon_script(const std::vector<SweepRow>& rows, std::string& summary) {
+  const std::string oracle = retro::control::to_string(retro::control::Method::oracle);
+  std::vector<std::string> order;
+  for (const auto& m : method_order(rows))
+    if (m != oracle) order.push_back(m);
+  std::set<int> horizons;
+  for (const auto& r : rows) horizons.insert(r.horizon_steps);
+  std::ostringstream g, names;
+  g << "$hz << EOD\n";
+  auto block = [&](const std::string& m, bool plotted) {
+    for (const int t : horizons) {
+      std::vector<double> regret, control;
+      int caught = 0, n = 0;
+      for (const auto& r : rows) {
+        if (r.summary.method != m || r.horizon_steps != t) continue;
+        ++n;
+        caught += r.summary.caught ? 1 : 0;
+        if (r.summary.regret) regret.push_back(*r.summary.regret);
+        if (r.summary.control_cost_difference) control.push_back(*r.summary.control_cost_difference);
+      }
+      if (n == 0) continue;
+      const double mr = median(regret), mc = median(control), rate = 100.0 * caught / n;
+      if (plotted)
+        g << t << ' ' << num(rate) << ' ' << (std::isnan(mr) ? "NaN" : num(mr)) << ' '
+          << (std::isnan(mc) ? "NaN" : num(mc)) << '\n';
+      summary += "  " + m + " T=" + std::to_string(t) + ": median regret " + (std::isnan(mr) ? "-" : num(mr)) +
+                 ", median control-cost difference " + (std::isnan(mc) ? "-" : num(mc)) + ", caught " +
+                 std::to_string(caught) + " of " + std::to_string(n) + "\n";
+    }
+    if (plotted) g << "\n\n";
+  };
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    names << (i ? " " : "") << order[i];
+    block(order[i], true);
+  }
+  block(oracle, false);
+  std::ostringstream tics;
+  for (const int t : horizons) tics << (tics.tellp() > 0 ? ", " : "") << t;
+  const double lo = *horizons.begin(), hi = *horizons.rbegin();
+  char range[96];
+  std::snprintf(range, sizeof range, "set xrange [%.9g:%.9g]\n", lo / 1.25, hi * 1.25);
+  const std::string plot = "plot for [i=0:" + std::to_string(order.size() - 1) + "] $hz index i using 1:";
+  g << "EOD\n"
+    << "names = " << retro::tools::gnuplot_quote(names.str()) << "\n"
+    << "set datafile missing 'NaN'\n"
+    << "set multiplot layout 3,1 title 'Against the oracle at the same horizon T (medians over the throws)'\n"
+    << "set grid\nset key outside right\nset logscale x 2\n" << range << "set xtics (" << tics.str() << ")\n"
+    << "set xlabel 'planner horizon T = planner.horizon_steps (knots)'\n"
+    << "set ylabel 'throws caught (%)'\nset yrange [0:105]\n"
+    << plot << "2 with linespoints pt 7 lw 2 title word(names, i+1)\n"
+    << "set autoscale y\nset ylabel 'median regret J - J_oracle'\n"
+    << plot << "3 with linespoints pt 7 lw 2 title word(names, i+1)\n"
+    << "set ylabel 'median control-cost difference'\n"
+    << plot << "4 with linespoints pt 7 lw 2 title word(names, i+1)\n"
+    << "unset multiplot\n";
+  return g.str();
+}
+
 int plot_sweep(const std::string& input, const std::string& prefix) {
   std::vector<SweepRow> rows;
   const std::string err = retro::tools::read_sweep_table(input, rows);
@@ -226,8 +298,23 @@ int plot_sweep(const std::string& input, const std::string& prefix) {
     for (const auto& r : rows) values.insert(r.*p.field);
     if (values.size() > 1) figures.emplace_back(prefix + "-vs-" + p.name + ".png", param_script(rows, p, summary));
   }
+  {
+    std::set<int> horizons;
+    bool any_regret = false, any_method = false;
+    for (const auto& r : rows) {
+      horizons.insert(r.horizon_steps);
+      any_regret = any_regret || r.summary.regret.has_value();
+      any_method = any_method || r.summary.method != retro::control::to_string(retro::control::Method::oracle);
+    }
+    // the figure needs T swept, oracle rows to compare with, and a method other than the oracle
+    if (horizons.size() > 1 && any_regret && any_method)
+      figures.emplace_back(prefix + "-regret-vs-horizon.png", horizon_script(rows, summary));
+    else if (horizons.size() > 1)
+      summary += "  no " + prefix + "-regret-vs-horizon.png: the table needs oracle rows and another method\n";
+  }
   for (const auto& [png, script] : figures) {
-    const std::string e = retro::tools::run_gnuplot_png(png, script, 1200, png.find("-success") != std::string::npos ? 700 : 900);
+    const int height = png.find("-success") != std::string::npos ? 700 : png.find("-regret-vs-horizon") != std::string::npos ? 1100 : 900;
+    const std::string e = retro::tools::run_gnuplot_png(png, script, 1200, height);
     if (!e.empty()) {
       std::fprintf(stderr, "retro plot: %s\n", e.c_str());
       return 2;
@@ -243,8 +330,10 @@ int run_plot(int argc, char** argv) {
       "PNG figures (gnuplot) from a trace CSV (retro sim --trace) or a sweep table (retro sweep).\n"
       "Trace: the retro sim --plot figure (side and top views, joints, TCP-to-ball distance).\n"
       "Sweep: <prefix>-success.png (caught per method, counts), <prefix>-compute.png (compute time per throw\n"
-      "per method), and <prefix>-vs-<parameter>.png (success rate and mean regret against each swept\n"
-      "parameter: kl_threshold, eta, noise_std_m).",
+      "per method), <prefix>-vs-<parameter>.png (success rate and mean regret against each swept\n"
+      "parameter: kl_threshold, eta, noise_std_m), and with the horizon swept (retro sweep --horizon)\n"
+      "<prefix>-regret-vs-horizon.png (catch rate, median regret and median control-cost difference against\n"
+      "the oracle at the same T, per method).",
       "retro plot"};
   std::string input, output;
   app.add_option("input", input, "a trace CSV or a sweep table CSV (recognised from the header)")
