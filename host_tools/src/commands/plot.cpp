@@ -215,6 +215,42 @@ double median(std::vector<double> v) {
   return v.size() % 2 == 1 ? v[h] : 0.5 * (v[h - 1] + v[h]);
 }
 
+// A symmetric-log y axis (gnuplot: nonlinear via asinh) for `values`, with decade tics: regrets span from
+// about -1e-4 (a method that does a little better than the oracle on a throw) to about 1e4 (one that
+// misses), so neither a linear axis (the small ones vanish) nor a log axis (the negative ones vanish)
+// shows them. Linear within the smallest decade of the data, logarithmic beyond.
+std::string symlog_y(const std::vector<double>& values) {
+  double small = std::numeric_limits<double>::infinity(), pos = 0, neg = 0;
+  for (const double v : values) {
+    if (!std::isfinite(v)) continue;
+    if (v != 0.0) small = std::min(small, std::abs(v));
+    pos = std::max(pos, v);
+    neg = std::max(neg, -v);
+  }
+  if (!std::isfinite(small)) return "set autoscale y\n";  // all zero: nothing to stretch
+  const int k0 = static_cast<int>(std::floor(std::log10(small)));
+  const int kp = pos > 0 ? static_cast<int>(std::ceil(std::log10(pos))) : k0;
+  const int kn = neg > 0 ? static_cast<int>(std::ceil(std::log10(neg))) : k0 - 1;
+  const double scale = std::pow(10.0, k0);
+  std::ostringstream g, tics;
+  tics << "'0' 0";
+  for (int k = k0; k <= std::max(kp, kn); ++k) {
+    char t[64];
+    if (k <= kp) {
+      std::snprintf(t, sizeof t, ", '%g' %.9g", std::pow(10.0, k), std::pow(10.0, k));
+      tics << t;
+    }
+    if (k <= kn && neg > 0) {
+      std::snprintf(t, sizeof t, ", '-%g' %.9g", std::pow(10.0, k), -std::pow(10.0, k));
+      tics << t;
+    }
+  }
+  g << "set nonlinear y via asinh(y/" << num(scale) << ") inverse " << num(scale) << "*sinh(y)\n"
+    << "set ytics (" << tics.str() << ")\n"
+    << "set yrange [" << (neg > 0 ? num(-std::pow(10.0, kn)) : "0") << ":" << num(std::pow(10.0, kp)) << "]\n";
+  return g.str();
+}
+
 // The paper's third result: median regret and median control-cost difference against the oracle (at the
 // same T: fill_regret pairs rows of the same point) per method against the planner's horizon T, over
 // the throws and the other parameters; a first panel gives the catch rate. Medians, not means: a few
@@ -228,6 +264,7 @@ std::string horizon_script(const std::vector<SweepRow>& rows, std::string& summa
   std::set<int> horizons;
   for (const auto& r : rows) horizons.insert(r.horizon_steps);
   std::ostringstream g, names;
+  std::vector<double> plotted_regret, plotted_control;  // for the axes
   g << "$hz << EOD\n";
   auto block = [&](const std::string& m, bool plotted) {
     for (const int t : horizons) {
@@ -242,6 +279,10 @@ std::string horizon_script(const std::vector<SweepRow>& rows, std::string& summa
       }
       if (n == 0) continue;
       const double mr = median(regret), mc = median(control), rate = 100.0 * caught / n;
+      if (plotted) {
+        plotted_regret.push_back(mr);
+        plotted_control.push_back(mc);
+      }
       if (plotted)
         g << t << ' ' << num(rate) << ' ' << (std::isnan(mr) ? "NaN" : num(mr)) << ' '
           << (std::isnan(mc) ? "NaN" : num(mc)) << '\n';
@@ -270,9 +311,10 @@ std::string horizon_script(const std::vector<SweepRow>& rows, std::string& summa
     << "set xlabel 'planner horizon T = planner.horizon_steps (knots)'\n"
     << "set ylabel 'throws caught (%)'\nset yrange [0:105]\n"
     << plot << "2 with linespoints pt 7 lw 2 title word(names, i+1)\n"
-    << "set autoscale y\nset ylabel 'median regret J - J_oracle'\n"
+    << symlog_y(plotted_regret) << "set ylabel 'median regret J - J_oracle (symmetric log)'\n"
     << plot << "3 with linespoints pt 7 lw 2 title word(names, i+1)\n"
-    << "set ylabel 'median control-cost difference'\n"
+    << "unset nonlinear y\n" << symlog_y(plotted_control)
+    << "set ylabel 'median control-cost difference (symmetric log)'\n"
     << plot << "4 with linespoints pt 7 lw 2 title word(names, i+1)\n"
     << "unset multiplot\n";
   return g.str();
