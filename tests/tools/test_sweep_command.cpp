@@ -130,7 +130,9 @@ TEST(SweepCommand, HorizonIsAGridPointWithItsOwnOracle) {
     by[{row[c_h], row[c_method]}] = row;
   }
   ASSERT_EQ(by.size(), 4u);
-  auto at = [&](const std::string& h, const std::string& m) -> const std::vector<std::string>& { return by.at({h, m}); };
+  auto at = [&](const std::string& h, const std::string& m) -> const std::vector<std::string>& {
+    return by.at({h, m});
+  };
   for (const char* h : {"25", "100"}) {
     const auto& o = at(h, "oracle");
     const auto& m = at(h, "retro_sensitivity");

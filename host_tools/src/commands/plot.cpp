@@ -355,7 +355,8 @@ int plot_sweep(const std::string& input, const std::string& prefix) {
       summary += "  no " + prefix + "-regret-vs-horizon.png: the table needs oracle rows and another method\n";
   }
   for (const auto& [png, script] : figures) {
-    const int height = png.find("-success") != std::string::npos ? 700 : png.find("-regret-vs-horizon") != std::string::npos ? 1100 : 900;
+    const bool success = png.find("-success") != std::string::npos;
+    const int height = success ? 700 : png.find("-regret-vs-horizon") != std::string::npos ? 1100 : 900;  // 3 panels
     const std::string e = retro::tools::run_gnuplot_png(png, script, 1200, height);
     if (!e.empty()) {
       std::fprintf(stderr, "retro plot: %s\n", e.c_str());
