@@ -452,7 +452,8 @@ class CatchingController {
           intercept_ = ic;
           state_ = ControllerState::adjusting;
           // The first-order model was off (the step control shortened the step): re-linearise by a
-          // warm re-plan from the adjusted plan, as MPC does every frame, but only then.
+          // warm re-plan, as MPC does every frame, but only then. It starts from the adjusted plan's
+          // state at its t0 and takes the last DDP solution, re-timed, as its initial controls.
           if (settings_.retro_relinearise && planner_.linearisation_stale()) start_replan(now_s, ic, SolveKind::warm);
         } else if (ps == PlannerStatus::failed && !plan_is_finite(plan_)) {
           enter_fault(FaultReason::plan_invalid);

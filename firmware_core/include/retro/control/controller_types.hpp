@@ -124,8 +124,8 @@ struct ControllerSettings {
   int plan_iterations_per_tick = 2;     // DDP backward+forward passes per 1 kHz tick (time slicing)
   int plan_max_ticks = 60;              // planning ticks before the plan starts (the plan starts this far ahead)
   int warm_iterations = 2;              // warm_start_mpc: DDP iterations per observation (and per re-linearisation)
-  // retro_sensitivity: re-linearise (a warm re-plan of warm_iterations iterations from the adjusted plan)
-  // after an adjustment whose step the planner had to shorten (DdpCatchPlanner::linearisation_stale).
+  // retro_sensitivity: re-linearise (a warm re-plan of warm_iterations iterations from the adjusted plan's
+  // state) after an adjustment whose step the planner had to shorten (DdpCatchPlanner::linearisation_stale).
   bool retro_relinearise = true;
   Scalar min_horizon_s = Scalar(0.08);  // s: below this before the intercept, no more re-planning
   Scalar catch_window_s = Scalar(0.15); // s: catching state from t_intercept - window to t_intercept + window
