@@ -48,6 +48,18 @@ struct Case {
   bool stale = false;  // linearisation_stale() after the controlled step
 };
 
+// Solve to convergence from home for a prior and an intercept (its velocity sets the wanted hand
+// velocity), cold or warm-started from the planner's previous solution, and export the plan.
+void solve(Planner& planner, const BeliefT& prior, const control::Intercept<double>& ic, Planner::PlanT& plan,
+           control::SolveKind kind = control::SolveKind::cold) {
+  const JV q0 = control::ControllerSettings<double>{}.q_home;
+  ASSERT_EQ(planner.begin(q0, JV::Zero(), 0.0, prior, ic, kind), control::PlannerStatus::in_progress);
+  control::PlannerStatus st = control::PlannerStatus::in_progress;
+  for (int i = 0; i < 1000 && st == control::PlannerStatus::in_progress; ++i) st = planner.iterate(10);
+  ASSERT_EQ(st, control::PlannerStatus::ready);
+  ASSERT_TRUE(planner.export_plan(plan));
+}
+
 // Plans to `target` over `horizon_s` from home (max_iterations DDP steps), moves the target by `shift`
 // and adjusts once with the plain and once with the controlled step.
 Case run_case(const Vec3<double>& target, const Vec3<double>& shift, double horizon_s, int max_iterations) {
@@ -68,13 +80,8 @@ Case run_case(const Vec3<double>& target, const Vec3<double>& shift, double hori
     ic.time_s = horizon_s;
     ic.point_m = target;
     ic.velocity_m_s = Vec3<double>(-3.0, 0.0, -2.0);
-    const JV q0 = control::ControllerSettings<double>{}.q_home;
-    EXPECT_EQ(planner->begin(q0, JV::Zero(), 0.0, prior, ic, control::SolveKind::cold), control::PlannerStatus::in_progress);
-    control::PlannerStatus st = control::PlannerStatus::in_progress;
-    for (int i = 0; i < 1000 && st == control::PlannerStatus::in_progress; ++i) st = planner->iterate(10);
-    EXPECT_EQ(st, control::PlannerStatus::ready);
     auto& plan = plans[variant];
-    EXPECT_TRUE(planner->export_plan(plan));
+    solve(*planner, prior, ic, plan);
     BeliefT post = prior;
     for (int k = 0; k <= kT; ++k) post[k].mean += shift;
     const Vec3<double> moved = target + shift;
@@ -136,16 +143,6 @@ TEST(CatchPlannerAdjust, NeverAboveNoAdjustmentOrThePlainStep) {
   }
 }
 
-// Solve to convergence for a prior and an intercept (its velocity sets the wanted hand velocity).
-void solve(Planner& planner, const BeliefT& prior, const control::Intercept<double>& ic, Planner::PlanT& plan) {
-  const JV q0 = control::ControllerSettings<double>{}.q_home;
-  ASSERT_EQ(planner.begin(q0, JV::Zero(), 0.0, prior, ic, control::SolveKind::cold), control::PlannerStatus::in_progress);
-  control::PlannerStatus st = control::PlannerStatus::in_progress;
-  for (int i = 0; i < 1000 && st == control::PlannerStatus::in_progress; ++i) st = planner.iterate(10);
-  ASSERT_EQ(st, control::PlannerStatus::ready);
-  ASSERT_TRUE(planner.export_plan(plan));
-}
-
 TEST(CatchPlannerAdjust, HandVelocityTargetMovesThePlanLikeAReSolve) {
   const auto arm = model::make_panda<double>();
   control::PlannerSettings<double> ps;
@@ -177,14 +174,7 @@ TEST(CatchPlannerAdjust, HandVelocityTargetMovesThePlanLikeAReSolve) {
   resolved->configure(ps);
   Planner::PlanT ref;
   solve(*resolved, prior, ic, ref);
-  {
-    const JV q0 = control::ControllerSettings<double>{}.q_home;
-    ASSERT_EQ(resolved->begin(q0, JV::Zero(), 0.0, prior, ic2, control::SolveKind::warm), control::PlannerStatus::in_progress);
-    control::PlannerStatus st = control::PlannerStatus::in_progress;
-    for (int i = 0; i < 1000 && st == control::PlannerStatus::in_progress; ++i) st = resolved->iterate(10);
-    ASSERT_EQ(st, control::PlannerStatus::ready);
-    ASSERT_TRUE(resolved->export_plan(ref));
-  }
+  solve(*resolved, prior, ic2, ref, control::SolveKind::warm);
 
   double dot = 0, n_adj = 0, n_ref = 0;
   for (int k = 0; k < kT; ++k) {

@@ -241,7 +241,12 @@ class DdpCatchPlanner {
     st = adjust::commit_adjustment(nominal_, prior_mut, post_span, adjustment_);
     last_adjust_ = st;
     if (st != adjust::AdjustStatus::ok) return PlannerStatus::failed;
-    apply_adjustment(plan, S(1), plan.x, plan.u);
+    // apply to the executing plan; its states follow its (exact, linear) dynamics from x[0]
+    adjusted_controls(plan, S(1), plan.u);
+    for (int k = 0; k < T; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      problem_.step(plan.x[i], plan.u[i], plan.x[i + 1]);
+    }
     problem_.target_m = target;
     if (method != Method::retro_paper) problem_.hand_velocity_m_s = hand_velocity_next_;
     return PlannerStatus::ready;
@@ -254,7 +259,8 @@ class DdpCatchPlanner {
     return x;
   }
 
-  // Total cost of a control sequence from x0 under a target (for regret; host side, not real time).
+  // Total cost of a control sequence from x0 under a target and a wanted hand velocity: the step
+  // control's trials and the host's regret. Bounded (one rollout, one forward kinematics), no allocation.
   S cost_of(const Vec<S, NX>& x0, const std::array<Vec<S, NU>, static_cast<std::size_t>(T)>& us, S dt_s, const Vec3<S>& target,
             const Vec3<S>& hand_velocity, S* control_cost = nullptr) noexcept {
     Problem p = problem_;
@@ -275,18 +281,12 @@ class DdpCatchPlanner {
   }
 
  private:
-  // (x, u) = the plan with alpha times the current adjustment: controls clamped into the box, states
-  // rolled out from plan.x[0] by the plan's (exact, linear) dynamics. x and u may be the plan's own.
-  void apply_adjustment(const PlanT& plan, S alpha, std::array<Vec<S, NX>, static_cast<std::size_t>(T + 1)>& x,
-                        std::array<Vec<S, NU>, static_cast<std::size_t>(T)>& u) const noexcept {
+  // u = the plan's controls plus alpha times the current adjustment, clamped into the box. u may be
+  // plan.u.
+  void adjusted_controls(const PlanT& plan, S alpha, std::array<Vec<S, NU>, static_cast<std::size_t>(T)>& u) const noexcept {
     for (int k = 0; k < T; ++k) {
       const auto i = static_cast<std::size_t>(k);
       u[i] = (plan.u[i] + alpha * adjustment_.delta_u[i]).cwiseMax(-problem_.u_max).cwiseMin(problem_.u_max);
-    }
-    x[0] = plan.x[0];
-    for (int k = 0; k < T; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      problem_.step(x[i], u[i], x[i + 1]);
     }
   }
 
@@ -299,21 +299,10 @@ class DdpCatchPlanner {
   }
 
   // The catch problem's cost of the plan with alpha times the current adjustment, under `target` and
-  // the wanted hand velocity. Bounded: one rollout and one forward kinematics.
+  // the wanted hand velocity (cost_of on the trial controls).
   S plan_cost(const PlanT& plan, S alpha, const Vec3<S>& target, const Vec3<S>& hand_velocity) noexcept {
-    apply_adjustment(plan, alpha, trial_x_, trial_u_);
-    Problem p = problem_;
-    p.target_m = target;
-    p.hand_velocity_m_s = hand_velocity;
-    typename Problem::Data d;
-    Vec<S, NX> xn;
-    S c = S(0);
-    for (int k = 0; k < T; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      c += p.running(d, trial_x_[i], trial_u_[i], k, xn);
-    }
-    c += p.terminal(d, trial_x_[static_cast<std::size_t>(T)]);
-    return c;
+    adjusted_controls(plan, alpha, trial_u_);
+    return cost_of(plan.x[0], trial_u_, problem_.dt_s, target, hand_velocity);
   }
 
   void fill_nominal() noexcept {
@@ -374,9 +363,7 @@ class DdpCatchPlanner {
   adjust::SensitivityWorkspace<S, NX, NU, T> sens_ws_{};
   adjust::PaperWorkspace<S, NX, NU, T> paper_ws_{};
   adjust::Adjustment<S, NX, NU, T> adjustment_{};
-  // The step control's trial plan (states and controls only: the trials need no gains).
-  std::array<Vec<S, NX>, static_cast<std::size_t>(T + 1)> trial_x_{};
-  std::array<Vec<S, NU>, static_cast<std::size_t>(T)> trial_u_{};
+  std::array<Vec<S, NU>, static_cast<std::size_t>(T)> trial_u_{};  // the step control's trial controls
   S last_step_ = S(1);     // the step length the last adjustment took (0: none lowered the cost)
   bool linearisation_stale_ = false;
   Mat<S, 3, NX> hand_velocity_jacobian_ = Mat<S, 3, NX>::Zero();  // d(hand velocity)/dx at the plan's end
