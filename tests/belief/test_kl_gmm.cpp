@@ -23,6 +23,7 @@
 #include "retro/belief/kl_divergence.hpp"
 #include "retro_test/allocation_counter.hpp"
 #include "retro_test/bit_hash.hpp"
+#include "retro_test/draw3.hpp"
 #include "retro_tools/ball_flight_sim.hpp"
 #include "retro_tools/number_file.hpp"
 
@@ -41,7 +42,7 @@ M3 random_spd(std::mt19937_64& rng, double scale) {
 }
 V3 random_vec(std::mt19937_64& rng, double scale) {
   std::normal_distribution<double> n01;
-  return scale * V3(n01(rng), n01(rng), n01(rng));
+  return scale * retro::test::draw3(n01, rng);
 }
 
 double log_density_lu(const V3& x, const V3& m, const M3& S) {
@@ -53,7 +54,7 @@ double log_density_lu(const V3& x, const V3& m, const M3& S) {
 V3 sample(std::mt19937_64& rng, const V3& m, const M3& S) {
   std::normal_distribution<double> n01;
   const M3 L = S.llt().matrixL();
-  return m + L * V3(n01(rng), n01(rng), n01(rng));
+  return m + L * retro::test::draw3(n01, rng);
 }
 
 TEST(KlGaussian, ZeroForEqualExactly) {

@@ -21,6 +21,7 @@
 #include "retro_test/bit_hash.hpp"
 #include "retro_tools/ball_flight_sim.hpp"
 #include "retro_tools/number_file.hpp"
+#include "retro_test/draw3.hpp"
 
 namespace {
 
@@ -443,7 +444,7 @@ void horizon_errors(double dt, double q, HorizonError& now, HorizonError& before
   auto b = std::make_unique<rb::BeliefTrajectory<double, T>>();
   for (int trial = 0; trial < 8; ++trial) {
     Eigen::Vector3d dir;
-    do dir = Eigen::Vector3d(u(rng), u(rng), u(rng));
+    do dir = retro::test::draw3(u, rng);
     while (dir.norm() > 1.0 || dir.norm() < 0.2);
     const double speed = trial == 0 ? 25.0 : 3.0 + 22.0 * (0.5 + 0.5 * u(rng));
     rb::BallState<double> x0;

@@ -18,6 +18,7 @@
 #include "retro/model/panda.hpp"
 #include "retro_test/allocation_counter.hpp"
 #include "retro_test/bit_hash.hpp"
+#include "retro_test/draw3.hpp"
 
 namespace {
 
@@ -105,7 +106,7 @@ RunResult run(World& w, Method method, Ball ball, std::uint64_t seed, bool check
     if (t >= release_t && tick % 10 == 0) {
       auto& o = in.observations[0];
       o.t_s = t;
-      o.position_m = ball.p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      o.position_m = ball.p + retro::test::draw3(noise, rng);
       o.valid = true;
       in.observation_count = 1;
     }

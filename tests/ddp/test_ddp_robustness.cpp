@@ -10,6 +10,7 @@
 #include <random>
 
 #include "panda_fixtures.hpp"
+#include "retro_test/draw3.hpp"
 
 namespace {
 using namespace retro;
@@ -30,7 +31,7 @@ void robustness(Make make, int trials, unsigned seed) {
   std::uniform_real_distribution<double> step(0.005, 0.03);
   int statuses[8] = {};
   for (int k = 0; k < trials; ++k) {
-    p->cost.target = Vec3<double>(tgt(g), tgt(g), tgt(g));
+    p->cost.target = retro::test::draw3(tgt, g);
     if (k % 97 == 0) p->cost.target.x() = std::numeric_limits<double>::quiet_NaN();
     model::JointVec<double> q0;
     for (int i = 0; i < 7; ++i) {

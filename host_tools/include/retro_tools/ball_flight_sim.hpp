@@ -141,6 +141,15 @@ struct CameraFrame {
 inline std::vector<CameraFrame> observe_flight(const FlightParams& f, const Throw& th, const CameraSpec& cam, double t_end,
                                                std::mt19937_64& rng) {
   std::normal_distribution<double> n01(0.0, 1.0);
+  // Drawn z, y, x in separate statements: in Vector3d(n01(rng), n01(rng), n01(rng)) the argument order
+  // is unspecified (GCC right to left, clang left to right), so each compiler drew other noise from the
+  // same seed. This is GCC's order, so every table measured with the GCC build is unchanged.
+  const auto normal3 = [&]() {
+    const double nz = n01(rng);
+    const double ny = n01(rng);
+    const double nx = n01(rng);
+    return Eigen::Vector3d(nx, ny, nz);
+  };
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<CameraFrame> out;
   const double dt = 1.0 / cam.rate_hz;
@@ -155,11 +164,11 @@ inline std::vector<CameraFrame> observe_flight(const FlightParams& f, const Thro
     fr.t_s = t;
     fr.true_state = x;
     fr.true_position_m = x.head<3>();
-    fr.position_m = x.head<3>() + cam.noise_sigma_m * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    fr.position_m = x.head<3>() + cam.noise_sigma_m * normal3();
     fr.valid = u(rng) >= cam.dropout_probability;
     fr.outlier = u(rng) < cam.outlier_probability;
     if (fr.outlier) {
-      Eigen::Vector3d dir(n01(rng), n01(rng), n01(rng));
+      Eigen::Vector3d dir = normal3();
       dir.normalize();
       fr.position_m += (cam.outlier_min_m + u(rng) * (cam.outlier_max_m - cam.outlier_min_m)) * dir;
     }
