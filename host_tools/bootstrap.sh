@@ -66,15 +66,25 @@ case "${1:-}" in
     log "Release build"
     # Benchmarks are run by hand (docs/performance.md) and never by ctest; building them was 190 s of CPU
     # (bench_ddp alone 114 s, the last job of the build); a tree configured without this flag builds them.
-    configure build/release Release -DRETRO_BENCH_NATIVE=OFF -DRETRO_BUILD_BENCHMARKS=OFF
+    # The header check (every firmware_core header alone, -fno-exceptions -fno-rtti, strict warnings)
+    # runs in the sanitizer tree below, under clang: 79 s of CPU here, and a second compiler's warnings.
+    configure build/release Release -DRETRO_BENCH_NATIVE=OFF -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_HEADER_CHECK=OFF
     timed build cmake --build build/release -j "$jobs"
     log "Release test suite"
     timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
     log "AddressSanitizer + UndefinedBehaviorSanitizer build"
     # The retro tool's own tests (labels tools, long) run in Release only, so the sanitizer tree does
     # not build the tool: it was half of that tree's compile time (plan.cpp alone 298 s under ASan).
-    configure build/sanitize Sanitize -DRETRO_HEADER_CHECK=OFF -DRETRO_BUILD_BENCHMARKS=OFF \
-      -DRETRO_BUILD_HOST_TOOLS=OFF
+    # Built with clang, not GCC: the same tree compiled in 388 s instead of 650 s on this 2-core machine
+    # (clang 14 against GCC 12, both -O1 + ASan/UBSan; docs/testing.md), and the code gets a second
+    # compiler's -Werror. Both compute the same bits (the fault campaign's Sanitize pin holds for both).
+    # A tree configured earlier with another compiler is configured afresh (CMake cannot switch it).
+    if [ -f build/sanitize/CMakeCache.txt ] && ! grep -q '^CMAKE_CXX_COMPILER:.*clang++' build/sanitize/CMakeCache.txt; then
+      rm -rf build/sanitize
+    fi
+    mkdir -p build/sanitize
+    configure build/sanitize Sanitize -DCMAKE_CXX_COMPILER=clang++ -DRETRO_HEADER_CHECK=ON \
+      -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_BUILD_HOST_TOOLS=OFF
     timed build cmake --build build/sanitize -j "$jobs"
     log "Sanitizer test suite (labels long, install, vm and embedded run in Release only)"
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1

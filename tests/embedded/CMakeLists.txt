@@ -26,4 +26,6 @@ add_test(NAME embedded_qemu_matches_host
     -DCROSS_GXX=${RETRO_ARM_NONE_EABI_GXX}
     -DGENERATOR=${CMAKE_GENERATOR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_embedded_test.cmake)
-set_tests_properties(embedded_qemu_matches_host PROPERTIES LABELS "embedded" TIMEOUT 900)
+# COST: ctest -j starts the costliest tests first; this one is about 110 s (the cross build and two QEMU
+# runs) of a 130 s suite, so it starts at once and the other tests share the second core beside it.
+set_tests_properties(embedded_qemu_matches_host PROPERTIES LABELS "embedded" TIMEOUT 900 COST 1000)

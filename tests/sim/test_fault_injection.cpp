@@ -199,8 +199,9 @@ TEST_F(FaultCampaign, NoFaultCatches) {
 // anywhere in the pipeline (model, DDP, belief, adjustment, controller, plant): when a change is meant,
 // re-pin with the value this test prints. Why two pins: GCC 12's -O2 SLP vectorizer with -mfma changes
 // the last bits of a DDP solve (docs/conventions.md), and the sanitizer build (-O1, and ASan suppresses
-// that vectorization even at -O2) computes the same as -O2 -fno-tree-slp-vectorize. Other build types
-// (Debug, RelWithDebInfo) are not pinned.
+// that vectorization even at -O2) computes the same as -O2 -fno-tree-slp-vectorize. The Sanitize pin is
+// the same value under GCC 12 and clang 14 (CI builds that tree with clang; measured 2026-12-13). Other
+// build types (Debug, RelWithDebInfo) are not pinned.
 TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
   const Outcome a = campaign_->run(FaultWindow{});
   const Outcome b = campaign_->run(FaultWindow{});

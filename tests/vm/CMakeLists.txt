@@ -5,6 +5,6 @@ if(TARGET test_can_socket)
   add_test(NAME vm_socketcan
            COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_vm.sh" "${CMAKE_CURRENT_BINARY_DIR}" $<TARGET_FILE:test_can_socket>)
   # realtime_cpu: not beside `retro timing --rt` (a SCHED_FIFO thread), which starves the guest's timers.
-  set_tests_properties(vm_socketcan PROPERTIES LABELS "vm;can" TIMEOUT 420 SKIP_RETURN_CODE 77
+  set_tests_properties(vm_socketcan PROPERTIES LABELS "vm;can" TIMEOUT 420 SKIP_RETURN_CODE 77 COST 100
                        RESOURCE_LOCK realtime_cpu)
 endif()
