@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 
 #include <retro/model/arm_data.hpp>
@@ -165,6 +166,64 @@ TEST(SimEvents, CatchTimeMatchesBisectionAndBallRidesWithTcp) {
   EXPECT_EQ(plant.state().ball_phase, BallPhase::caught);
   EXPECT_NEAR((plant.state().ball_position_m - tcp).norm(), rc, 1e-6);
   EXPECT_NEAR(e->value, (parabola(p0, v0, ref) - parabola(p0, v0, ref - 1e-7)).norm() / 1e-7, 1e-3);
+}
+
+// Two events at one instant. The floor is put at the height the ball has when it enters the catch
+// sphere (both closed forms on the drag-free parabola), shifted by the ball's descent over floor_after_s.
+// Far apart, the earlier event happens and the other never does. The offset at which the outcome
+// switches is then bisected to 1e-15 s: there the plant's two root functions cross within CVODE's root
+// tolerance (about 100 u (|t| + |h|), 1e-14 s here). Expected for every run: each advance returns ok,
+// exactly one of the two events happens, at the closed-form time to 1e-6 s, and the ball ends caught or
+// landed accordingly. Not covered here: the cvRcheck2 restart in Plant::advance_to (a root function still
+// zero just after a root return). Both ball events re-initialise CVODE, which clears that condition; with
+// the restart disabled this test still passes (checked 2026-12-13).
+TEST(SimEvents, CatchAndFloorWithinTheRootToleranceEndInExactlyOneEvent) {
+  auto model = retro::model::make_panda<double>();
+  retro::model::ArmData<double> data;
+  ASSERT_EQ(retro::model::forward_kinematics(model, data, ready()), retro::model::ModelStatus::ok);
+  const Eigen::Vector3d tcp = data.tcp_position;
+  const Eigen::Vector3d p0 = tcp + Eigen::Vector3d(2.5, 0.3, 0.4);
+  const double tf = 0.6;
+  const Eigen::Vector3d v0 = (tcp + Eigen::Vector3d(0.0, 0.01, 0.0) - p0 - 0.5 * tf * tf * kG) / tf;
+  PlantConfig base;
+  base.ball.drag_coefficient = 0.0;
+  base.events.catch_max_relative_speed_mps = 100.0;
+  const double rc = base.events.catch_radius_m, r = base.ball.radius_m;
+  const double t_catch = bisect([&](double t) { return (parabola(p0, v0, t) - tcp).norm() - rc; }, 0.3, tf);
+  ASSERT_LT(v0.z() + kG.z() * t_catch, -1.0);  // descending at the catch: a higher floor is met earlier
+  int runs = 0;
+  // Runs the throw with the floor met floor_after_s after the catch; true when the ball is caught.
+  const auto caught_with_floor_after = [&](double floor_after_s) {
+    ++runs;
+    SCOPED_TRACE(floor_after_s);
+    PlantConfig cfg = base;
+    cfg.events.floor_height_m = parabola(p0, v0, t_catch + floor_after_s).z() - r;
+    Plant plant(cfg);
+    EXPECT_EQ(plant.reset(ready(), JointVector::Zero(), JointVector::Zero()), PlantStatus::ok);
+    EXPECT_EQ(plant.set_throw(make_throw(p0, v0)), PlantStatus::ok);
+    for (int k = 1; k <= 700; ++k) {
+      const PlantStatus st = plant.advance_to(1e-3 * k);
+      EXPECT_EQ(st, PlantStatus::ok) << plant.message();
+      if (st != PlantStatus::ok) return false;
+    }
+    const auto* caught = find_event(plant, EventKind::ball_caught);
+    const auto* landed = find_event(plant, EventKind::ball_floor);
+    EXPECT_NE((caught == nullptr), (landed == nullptr)) << "exactly one of the two events";
+    if (caught == nullptr && landed == nullptr) return false;
+    EXPECT_NEAR((caught ? caught : landed)->time_s, t_catch + (caught ? 0.0 : std::min(floor_after_s, 0.0)), 1e-6);
+    EXPECT_EQ(plant.state().ball_phase, caught ? BallPhase::caught : BallPhase::landed);
+    return caught != nullptr;
+  };
+  double lo = -1e-4, hi = 1e-4;  // floor first: landed; catch first: caught
+  ASSERT_FALSE(caught_with_floor_after(lo));
+  ASSERT_TRUE(caught_with_floor_after(hi));
+  while (hi - lo > 1e-15) {
+    const double mid = 0.5 * (lo + hi);
+    (caught_with_floor_after(mid) ? hi : lo) = mid;
+  }
+  std::printf("outcome switches %.3e s after the closed-form catch time, bracket %.1e s, %d runs\n", 0.5 * (lo + hi),
+              hi - lo, runs);
+  EXPECT_LT(std::abs(lo), 1e-6);  // the switch is where the two closed forms meet, to the integration error
 }
 
 TEST(SimEvents, FastBallIsNotCaught) {
