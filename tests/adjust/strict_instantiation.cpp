@@ -17,9 +17,9 @@ template ShiftReport<float> detect_shift<float, 50>(BeliefSpan<float, 50>, Belie
                                                    BeliefArg<S, T>, const PaperSettings<S>&,                  \
                                                    PaperWorkspace<S, NX, NU, T>&, Adjustment<S, NX, NU, T>&) noexcept; \
   template AdjustStatus prepare_sensitivity<S, NX, NU, T>(const Nominal<S, NX, NU, T>&,                       \
-                                                          SensitivityCache<S, NU, T>&) noexcept;              \
+                                                          SensitivityCache<S, NX, NU, T>&) noexcept;          \
   template AdjustStatus sensitivity_adjust<S, NX, NU, T>(                                                     \
-      const Nominal<S, NX, NU, T>&, const SensitivityCache<S, NU, T>&, BeliefArg<S, T>, BeliefArg<S, T>,      \
+      const Nominal<S, NX, NU, T>&, const SensitivityCache<S, NX, NU, T>&, BeliefArg<S, T>, BeliefArg<S, T>,  \
       SensitivityWorkspace<S, NX, NU, T>&, Adjustment<S, NX, NU, T>&) noexcept;                               \
   template AdjustStatus commit_adjustment<S, NX, NU, T>(Nominal<S, NX, NU, T>&, MutableBeliefArg<S, T>,       \
                                                         BeliefArg<S, T>, const Adjustment<S, NX, NU, T>&) noexcept; \

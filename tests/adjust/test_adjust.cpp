@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <random>
+#include <vector>
 
 #include <Eigen/Dense>
 #include <Eigen/LU>
@@ -22,7 +24,7 @@ using namespace retro::adjust::test;
 using Adj = Adjustment<double, kNX, kNU, kT>;
 using PaperWs = PaperWorkspace<double, kNX, kNU, kT>;
 using SensWs = SensitivityWorkspace<double, kNX, kNU, kT>;
-using Cache = SensitivityCache<double, kNU, kT>;
+using Cache = SensitivityCache<double, kNX, kNU, kT>;
 
 struct Fixture {
   Problem prob;
@@ -382,6 +384,66 @@ TEST(AdjustClamped, ClampedControlsAreNotAdjusted) {
   ASSERT_EQ(sensitivity_adjust(*s.n, *s.cache, s.prior, post, *s.sws, *s.adj),
             AdjustStatus::ok);
   for (int t = 0; t < 5; ++t) EXPECT_EQ(s.sws->dk[t](1), 0.0);
+}
+
+// The cache folds the backward sweep into two matrices per step (sensitivity_form.hpp). Reference: the
+// sweep as the header states it, unfolded, with dynamic-size Eigen and an LU solve on the free controls
+// only, on a nominal with clamped controls and a feedback gain K that is non-zero in their rows (the
+// case the folding P K must get right).
+TEST(AdjustSensitivity, FoldedCacheEqualsTheUnfoldedSweepWithClampedControls) {
+  Fixture s(0.3);
+  std::mt19937 g(5);
+  std::normal_distribution<double> n01;
+  for (int t = 0; t < kT; ++t) {
+    for (int i = 0; i < kNU; ++i)
+      for (int j = 0; j < kNX; ++j) s.n->K[t](i, j) = 0.2 * n01(g);
+    if (t % 3 == 0) s.n->u_free[t](t % kNU) = 0.0;
+  }
+  s.n->u_free[1].setZero();  // a step with every control clamped
+  ++s.n->linearisation_revision;
+  ASSERT_EQ(prepare_sensitivity(*s.n, *s.cache), AdjustStatus::ok);
+  const Beliefs post = beliefs_from(shifted(s.o, Eigen::Vector3d(0.04, -0.03, 0.02)), 0.05);
+  ASSERT_EQ(sensitivity_adjust(*s.n, *s.cache, s.prior, post, *s.sws, *s.adj), AdjustStatus::ok);
+  const NominalT& n = *s.n;
+  std::vector<Eigen::VectorXd> v(kT + 1), dk(kT);
+  const auto d = [&](int t) { return Eigen::Vector3d(post[t].mean - s.prior[t].mean); };
+  v[kT] = -(Eigen::MatrixXd(n.task_jacobian[kT]).transpose() * (Eigen::MatrixXd(n.target_weight[kT]) * d(kT)));
+  for (int t = kT - 1; t >= 0; --t) {
+    const Eigen::MatrixXd fx = n.f_x[t], fu = n.f_u[t], K = n.K[t], quu = n.Q_uu[t];
+    const Eigen::VectorXd dqx = fx.transpose() * v[t + 1] -
+                                Eigen::MatrixXd(n.task_jacobian[t]).transpose() * (Eigen::MatrixXd(n.target_weight[t]) * d(t));
+    Eigen::VectorXd dqu = fu.transpose() * v[t + 1];
+    std::vector<int> free;
+    for (int i = 0; i < kNU; ++i)
+      if (n.u_free[t](i) != 0.0) free.push_back(i);
+    dk[t] = Eigen::VectorXd::Zero(kNU);
+    if (!free.empty()) {
+      const int m = static_cast<int>(free.size());
+      Eigen::MatrixXd a(m, m);
+      Eigen::VectorXd b(m);
+      for (int i = 0; i < m; ++i) {
+        b(i) = dqu(free[i]);
+        for (int j = 0; j < m; ++j) a(i, j) = quu(free[i], free[j]);
+      }
+      const Eigen::VectorXd x = a.fullPivLu().solve(b);
+      for (int i = 0; i < m; ++i) dk[t](free[i]) = -x(i);
+    }
+    for (int i = 0; i < kNU; ++i)
+      if (n.u_free[t](i) == 0.0) dqu(i) = 0.0;
+    v[t] = dqx + K.transpose() * dqu;
+  }
+  Eigen::VectorXd dx = Eigen::VectorXd::Zero(kNX);
+  double scale = 0.0, err = 0.0;
+  for (int t = 0; t < kT; ++t) {
+    const Eigen::VectorXd du = dk[t] + Eigen::MatrixXd(n.K[t]) * dx;
+    dx = Eigen::MatrixXd(n.f_x[t]) * dx + Eigen::MatrixXd(n.f_u[t]) * du;
+    scale = std::max(scale, du.cwiseAbs().maxCoeff());
+    err = std::max(err, (Eigen::VectorXd(s.adj->delta_u[t]) - du).cwiseAbs().maxCoeff());
+    err = std::max(err, (Eigen::VectorXd(s.adj->delta_x[t + 1]) - dx).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(scale, 1e-4);
+  EXPECT_LT(err, 1e-12 * scale);
+  for (int i = 0; i < kNU; ++i) EXPECT_EQ(s.sws->dk[1](i), 0.0);
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -38,6 +38,9 @@ namespace {
 // kernels, docs/ddp.md; not split further); the
 // adjusting tick grew 57 % with the sensitivity form's step control (up to 7 trial rollouts, each with a
 // forward kinematics, docs/retro_math.md 7.3) and the hand-velocity part of the target.
+// Re-measured 2026-12-13 after the sensitivity cache folds the backward sweep (sensitivity_form.hpp):
+// 3,126,109 / 757,829 / 74,724,675 Ir (planning +0.1 % / adjusting -2.4 % / total +1.2 %: the adjusting
+// tick is mostly the step control's rollouts; the fold moves work into prepare_sensitivity). Bound kept.
 // Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
 // with the command above, and say why in the commit).
 constexpr std::uint64_t kPlanningMeasured = 3'123'049;

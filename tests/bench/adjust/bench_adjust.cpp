@@ -84,7 +84,7 @@ void panda_t100() {
 
   auto n = std::make_unique<adjust::Nominal<double, 13, 7, T>>();
   adjust::DdpAdapterScratch<Paper> scratch;
-  auto cache = std::make_unique<adjust::SensitivityCache<double, 7, T>>();
+  auto cache = std::make_unique<adjust::SensitivityCache<double, 13, 7, T>>();
   double adapter_us = median_us(21, [&] {
     (void)adjust::nominal_from_ddp(*p, d, scratch, base->solution, 0.0, p->dt, *n);
     (void)adjust::set_target_coupling(*p, *n);
@@ -204,7 +204,7 @@ void sweep_point(std::vector<double>& ts, std::vector<double>& paper, std::vecto
   }
   n->dt_s = 0.01;
   ++n->linearisation_revision;
-  auto cache = std::make_unique<adjust::SensitivityCache<double, 7, T>>();
+  auto cache = std::make_unique<adjust::SensitivityCache<double, 13, 7, T>>();
   (void)adjust::prepare_sensitivity(*n, *cache);
   auto prior = std::make_unique<Beliefs<T>>(), post = std::make_unique<Beliefs<T>>();
   fill_beliefs<T>(Vec3<double>(0.5, 0.1, 0.4), 0.05, *prior);

@@ -48,7 +48,7 @@ inline constexpr std::size_t kSolverBytes =
 template <typename S, int T>
 inline constexpr std::size_t kAdjustBytes =
     sizeof(adjust::Nominal<S, 14, 7, T>) + sizeof(adjust::PaperWorkspace<S, 14, 7, T>) +
-    2 * sizeof(adjust::Adjustment<S, 14, 7, T>) + sizeof(adjust::SensitivityCache<S, 7, T>) +
+    2 * sizeof(adjust::Adjustment<S, 14, 7, T>) + sizeof(adjust::SensitivityCache<S, 14, 7, T>) +
     sizeof(adjust::SensitivityWorkspace<S, 14, 7, T>) + 2 * sizeof(belief::BeliefTrajectory<S, T>);
 
 // The catching controller at planner horizon T: the DdpCatchPlanner (catch problem NX 14, NU 7: DDP

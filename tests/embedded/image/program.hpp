@@ -96,7 +96,7 @@ struct ProgramState {
   std::array<S, kLqHorizon + 1> kl{};
   adjust::PaperWorkspace<S, 4, 2, kLqHorizon> paper_ws{};
   adjust::Adjustment<S, 4, 2, kLqHorizon> paper{};
-  adjust::SensitivityCache<S, 2, kLqHorizon> sensitivity_cache{};
+  adjust::SensitivityCache<S, 4, 2, kLqHorizon> sensitivity_cache{};
   adjust::SensitivityWorkspace<S, 4, 2, kLqHorizon> sensitivity_ws{};
   adjust::Adjustment<S, 4, 2, kLqHorizon> sensitivity{};
   // Panda DDP (reference problem 1) and the DDP-to-RETRO adapter on its plan.
@@ -107,7 +107,7 @@ struct ProgramState {
   adjust::Nominal<S, 14, 7, kPandaHorizon> panda_nominal{};
   std::array<belief::Gaussian3<S>, kPandaHorizon + 1> panda_prior{};
   std::array<belief::Gaussian3<S>, kPandaHorizon + 1> panda_posterior{};
-  adjust::SensitivityCache<S, 7, kPandaHorizon> panda_cache{};
+  adjust::SensitivityCache<S, 14, 7, kPandaHorizon> panda_cache{};
   adjust::SensitivityWorkspace<S, 14, 7, kPandaHorizon> panda_sens_ws{};
   adjust::Adjustment<S, 14, 7, kPandaHorizon> panda_adjustment{};
   // The catching controller with its DDP planner (the planner refers to `arm`, declared above).

@@ -8,8 +8,9 @@
 //   dk_t = -Q_uu^-1 dQ_u   (free controls only),   v_t = dQ_x + K_t^T dQ_u
 // and one forward sweep with the feedback gains:
 //   delta_x_0 = 0,  delta_u_t = dk_t + K_t delta_x_t,  delta_x_{t+1} = f_x delta_x_t + f_u delta_u_t.
-// Exact (not only first order) for a linear-quadratic problem; O(T NX^2) per adjustment after the
-// Q_uu factors are cached once per linearisation (prepare_sensitivity, O(T NU^3)). No allocation.
+// Exact (not only first order) for a linear-quadratic problem. Both sweeps are matrix-vector products
+// only, O(T NX^2) per adjustment: prepare_sensitivity caches, once per linearisation (O(T (NU^3 + NX^2
+// NU))), the two matrices the backward sweep needs (SensitivityCache). No allocation.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -27,10 +28,20 @@
 
 namespace retro::adjust {
 
-// Cache: the Cholesky factors of Q_uu (restricted to the free controls) for one linearisation.
-template <typename Scalar, int NU, int T>
+// Cache: for one linearisation, the backward sweep folded into two matrices per step. With P_t =
+// diag(u_free[t]) (a clamped control does not move) and Q_uu restricted to the free controls,
+//   dk_t = -P Q_uu^-1 P f_u^T v_{t+1}           = feedforward_gain[t] v_{t+1}
+//   v_t  = f_x^T v_{t+1} + K^T P f_u^T v_{t+1} - H^T W d_t
+//        = (f_x + f_u P K)^T v_{t+1} - H^T W d_t = value_transition[t] v_{t+1} - H^T W d_t.
+// Why cached: they depend on the linearisation only, and the catching controller adjusts at every
+// tick between re-linearisations. Before, each adjustment did the two triangular solves and the
+// masking per step itself: 28.8 us at T = 100 (NX 13, NU 7); with the cache 15.0 us, for a
+// prepare_sensitivity of 140 us instead of 58 us (bench_adjust, docs/retro_math.md "Measured").
+// Memory: (NX^2 + NU NX) scalars per step.
+template <typename Scalar, int NX, int NU, int T>
 struct SensitivityCache {
-  std::array<Eigen::LLT<Mat<Scalar, NU, NU>>, detail::extent<T>> q_uu_llt{};
+  std::array<Mat<Scalar, NX, NX>, detail::extent<T>> value_transition{};  // (f_x + f_u P K)^T
+  std::array<Mat<Scalar, NU, NX>, detail::extent<T>> feedforward_gain{};  // -P Q_uu^-1 P f_u^T
   std::uint32_t linearisation_revision = 0;
   bool valid = false;
 };
@@ -42,15 +53,40 @@ struct SensitivityWorkspace {
   std::array<Vec3<Scalar>, detail::extent<T + 1>> d_target{};   // d_t = mu'_t - mu_t (m)
 };
 
-// Factors Q_uu[t] (free controls) once per linearisation. Failure modes: invalid_input (non-finite
-// nominal), control_metric_not_positive (a Q_uu not positive definite on the free controls: the DDP
-// solution is not a strict local minimum). On failure cache.valid is false.
+// Builds the cache once per linearisation: factors Q_uu[t] on the free controls and forms the two
+// matrices above. Failure modes: invalid_input (non-finite nominal, or a cached matrix that overflows),
+// control_metric_not_positive (a Q_uu not positive definite on the free controls: the DDP solution is
+// not a strict local minimum). On failure cache.valid is false.
 template <typename Scalar, int NX, int NU, int T>
-AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, SensitivityCache<Scalar, NU, T>& cache) noexcept {
+AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, SensitivityCache<Scalar, NX, NU, T>& cache) noexcept {
   cache.valid = false;
   if (!nominal_finite(n)) return AdjustStatus::invalid_input;
-  for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t)
-    if (!detail::factor_masked(n.Q_uu[t], n.u_free[t], cache.q_uu_llt[t])) return AdjustStatus::control_metric_not_positive;
+  Eigen::LLT<Mat<Scalar, NU, NU>> q_uu_llt;
+  Mat<Scalar, NU, NX> masked;
+  Mat<Scalar, NX, NX> closed_loop;
+  for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t) {
+    // factor_masked puts the identity on the clamped rows and columns, so a right-hand side that is zero
+    // there gives zero there: one solve with all NX columns is the masked solve of each.
+    if (!detail::factor_masked(n.Q_uu[t], n.u_free[t], q_uu_llt)) return AdjustStatus::control_metric_not_positive;
+    masked = n.f_u[t].transpose();
+    for (int i = 0; i < NU; ++i)
+      if (n.u_free[t](i) == Scalar(0)) masked.row(i).setZero();
+    cache.feedforward_gain[t] = q_uu_llt.solve(masked);
+    cache.feedforward_gain[t] = -cache.feedforward_gain[t];
+    masked = n.K[t];
+    for (int i = 0; i < NU; ++i)
+      if (n.u_free[t](i) == Scalar(0)) {
+        masked.row(i).setZero();
+        cache.feedforward_gain[t].row(i).setZero();  // exactly zero (not -0) for a clamped control
+      }
+    closed_loop = n.f_x[t];
+    // lazyProduct: at 13..14 x 7 x 13..14 Eigen's default GEMM path costs more than the products themselves
+    // (prepare_sensitivity 268 us with it, 140 us lazy, T = 100; column-wise vector solves were slower
+    // than this one matrix solve, 200 us).
+    closed_loop.noalias() += n.f_u[t].lazyProduct(masked);
+    cache.value_transition[t] = closed_loop.transpose();
+    if (!all_finite(cache.value_transition[t]) || !all_finite(cache.feedforward_gain[t])) return AdjustStatus::invalid_input;
+  }
   cache.linearisation_revision = n.linearisation_revision;
   cache.valid = true;
   return AdjustStatus::ok;
@@ -63,7 +99,7 @@ AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, Sensitivit
 // nominal, displacement or g_T). On failure out is all zero with out.status set.
 template <typename Scalar, int NX, int NU, int T>
 AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n,
-                                             const SensitivityCache<Scalar, NU, T>& cache,
+                                             const SensitivityCache<Scalar, NX, NU, T>& cache,
                                              std::type_identity_t<std::span<const Vec3<Scalar>, static_cast<std::size_t>(T + 1)>> d,
                                              const Vec<Scalar, NX>& terminal_gradient_change,
                                              SensitivityWorkspace<Scalar, NX, NU, T>& ws,
@@ -86,19 +122,11 @@ AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n
   Vec3<Scalar> wd = n.target_weight[kT] * d[kT];
   ws.v[kT] = terminal_gradient_change;
   ws.v[kT].noalias() -= n.task_jacobian[kT].transpose() * wd;
-  Vec<Scalar, NX> dqx;
-  Vec<Scalar, NU> dqu;
   for (std::size_t i = kT; i-- > 0;) {
     wd.noalias() = n.target_weight[i] * d[i];
-    dqx.noalias() = n.f_x[i].transpose() * ws.v[i + 1];
-    dqx.noalias() -= n.task_jacobian[i].transpose() * wd;
-    dqu.noalias() = n.f_u[i].transpose() * ws.v[i + 1];
-    detail::solve_masked(cache.q_uu_llt[i], n.u_free[i], dqu, ws.dk[i]);
-    ws.dk[i] = -ws.dk[i];
-    for (int j = 0; j < NU; ++j)
-      if (n.u_free[i](j) == Scalar(0)) dqu(j) = Scalar(0);
-    ws.v[i] = dqx;
-    ws.v[i].noalias() += n.K[i].transpose() * dqu;
+    ws.dk[i].noalias() = cache.feedforward_gain[i] * ws.v[i + 1];
+    ws.v[i].noalias() = cache.value_transition[i] * ws.v[i + 1];
+    ws.v[i].noalias() -= n.task_jacobian[i].transpose() * wd;
   }
   out.delta_x[0].setZero();
   for (std::size_t t = 0; t < kT; ++t) {
@@ -117,7 +145,7 @@ AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n
 // depends on the covariance only through a constant trace term, which does not move the optimum).
 // Failure modes: those of sensitivity_adjust_displacement, plus invalid_input for a non-finite mean.
 template <typename Scalar, int NX, int NU, int T>
-AdjustStatus sensitivity_adjust(const Nominal<Scalar, NX, NU, T>& n, const SensitivityCache<Scalar, NU, T>& cache,
+AdjustStatus sensitivity_adjust(const Nominal<Scalar, NX, NU, T>& n, const SensitivityCache<Scalar, NX, NU, T>& cache,
                                 BeliefArg<Scalar, T> prior, BeliefArg<Scalar, T> posterior,
                                 SensitivityWorkspace<Scalar, NX, NU, T>& ws,
                                 Adjustment<Scalar, NX, NU, T>& out) noexcept {

@@ -359,7 +359,7 @@ class DdpCatchPlanner {
   ddp::Workspace<Problem, T> work_{};
   ddp::Solution<Problem, T> sol_{};
   adjust::Nominal<S, NX, NU, T> nominal_{};
-  adjust::SensitivityCache<S, NU, T> cache_{};
+  adjust::SensitivityCache<S, NX, NU, T> cache_{};
   adjust::SensitivityWorkspace<S, NX, NU, T> sens_ws_{};
   adjust::PaperWorkspace<S, NX, NU, T> paper_ws_{};
   adjust::Adjustment<S, NX, NU, T> adjustment_{};
