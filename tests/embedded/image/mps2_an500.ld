@@ -13,7 +13,7 @@ MEMORY
 }
 
 /* Main stack (MSP). Checked at run time with a painted watermark (startup.cpp). 64 KiB: the catching
-   controller's worst static path at T = 20 (react -> export_plan -> fill_nominal) is 47 KiB (docs/embedded.md). */
+   controller's worst static path at T = 20 (react -> export_plan -> fill_nominal) is 49 KiB (docs/embedded.md). */
 __stack_size = 64K;
 
 SECTIONS

@@ -71,7 +71,7 @@ inline constexpr int kLqHorizon = 10;      // generic DDP solver on a small box-
 inline constexpr int kPandaHorizon = 10;
 // The catching controller's planner horizon (DdpCatchPlanner<S, T>). The firmware default is 50
 // (about 1 MB of planner alone, docs/controller.md); 20 fits a 1 MiB part with the rest of this program
-// and the 64 KiB stack (react() keeps a Plan<T> on the stack; worst static path 47 KiB at T = 20). docs/embedded.md has the
+// and the 64 KiB stack (react() keeps a Plan<T> on the stack; worst static path 49 KiB at T = 20). docs/embedded.md has the
 // largest T that fits.
 inline constexpr int kControllerHorizon = 20;
 inline constexpr int kControllerTicks = 80;  // 1 kHz ticks of the fixed throw (idle -> ... -> adjusting)
