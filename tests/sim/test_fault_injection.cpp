@@ -208,7 +208,7 @@ TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
   EXPECT_EQ(a.command_hash, b.command_hash);
   std::printf("[determinism] reference run command hash 0x%016llx\n", static_cast<unsigned long long>(a.command_hash));
 #if defined(RETRO_PINNED_BUILD_RELEASE)
-  EXPECT_EQ(a.command_hash, 0xf63c3f8955d59754ull) << "Release pin";
+  EXPECT_EQ(a.command_hash, 0xcdcc0674760c9114ull) << "Release pin";
 #elif defined(RETRO_PINNED_BUILD_SANITIZE)
   EXPECT_EQ(a.command_hash, 0x7321f96ed92b6d4eull) << "Sanitize pin";
 #else

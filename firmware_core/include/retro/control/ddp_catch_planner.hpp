@@ -58,7 +58,11 @@ struct PlannerSettings {
   CatchCostWeights<S> weights{};
   ddp::Settings<S> ddp = default_catch_ddp_settings<S>();
   S hand_velocity_fraction = S(0.4);  // the hand moves with the ball at this fraction of its velocity
-  S hand_speed_max_m_s = S(1.5);      // m/s, cap on the wanted hand speed
+  // m/s, cap on the wanted hand speed at the intercept: 0.1 under the Panda's 1.7 m/s Cartesian limit.
+  // 1.6 instead of 1.5 caught 963 instead of 936 of 1000 throws (RETRO; seed 1000; seed 3000: 952 /
+  // 933), most misses being too fast relative to the hand (docs/results.md). A target, not a limit: the
+  // joint limits are enforced downstream.
+  S hand_speed_max_m_s = S(1.6);
   // eta, p_min, step scale, metric. The metric is Q_uu (the one-step Newton metric), not the paper's
   // R = l_uu: with R = l_uu the HJB law -R^-1 B^T dV/dx ignores the value curvature and overshoots by
   // the ratio |f_u^T V_xx f_u| / |l_uu| (about 1e3 here); measured in tests/control (docs/controller.md).

@@ -61,7 +61,7 @@ planner:                        # the DDP catch problem (control/catch_problem.h
     velocity_fraction: 0.9
     acceleration_fraction: 0.9  # control box: |qdd| <= fraction * qdd_max
   hand_velocity_fraction: 0.4   # wanted hand velocity = fraction * ball velocity at the intercept
-  hand_speed_max_m_s: 1.5       # m/s, cap on the wanted hand speed
+  hand_speed_max_m_s: 1.6       # m/s, cap on the wanted hand speed (0.1 under the Panda's 1.7 m/s)
   ddp:
     max_iterations: 60          # accepted steps per solve
     stop_expected_reduction: 1.0e-6   # converged when the expected cost reduction is below this
