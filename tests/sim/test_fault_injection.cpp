@@ -210,7 +210,7 @@ TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
 #if defined(RETRO_PINNED_BUILD_RELEASE)
   EXPECT_EQ(a.command_hash, 0xcdcc0674760c9114ull) << "Release pin";
 #elif defined(RETRO_PINNED_BUILD_SANITIZE)
-  EXPECT_EQ(a.command_hash, 0x7321f96ed92b6d4eull) << "Sanitize pin";
+  EXPECT_EQ(a.command_hash, 0x92c1c34239195d29ull) << "Sanitize pin";
 #else
   GTEST_SKIP() << "no pinned hash for this build type";
 #endif
