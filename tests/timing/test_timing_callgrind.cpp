@@ -41,6 +41,9 @@ namespace {
 // Re-measured 2026-12-13 after the sensitivity cache folds the backward sweep (sensitivity_form.hpp):
 // 3,126,109 / 757,829 / 74,724,675 Ir (planning +0.1 % / adjusting -2.4 % / total +1.2 %: the adjusting
 // tick is mostly the step control's rollouts; the fold moves work into prepare_sensitivity). Bound kept.
+// With the 1.6 m/s hand-speed cap the default throw's first plan takes 18 planning ticks, not 31:
+// 3,111,490 / 754,857 / 43,097,513 Ir. Bound kept (the total is far under it; a regression that brings
+// back the 31 ticks stays within it, which is what the per-tick bounds are for).
 // Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
 // with the command above, and say why in the commit).
 constexpr std::uint64_t kPlanningMeasured = 3'123'049;
