@@ -62,28 +62,27 @@ AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, Sensitivit
   cache.valid = false;
   if (!nominal_finite(n)) return AdjustStatus::invalid_input;
   Eigen::LLT<Mat<Scalar, NU, NU>> q_uu_llt;
-  Mat<Scalar, NU, NX> masked;
+  Mat<Scalar, NU, NX> rhs, gain;  // P f_u^T and P K
   Mat<Scalar, NX, NX> closed_loop;
   for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t) {
     // factor_masked puts the identity on the clamped rows and columns, so a right-hand side that is zero
     // there gives zero there: one solve with all NX columns is the masked solve of each.
     if (!detail::factor_masked(n.Q_uu[t], n.u_free[t], q_uu_llt)) return AdjustStatus::control_metric_not_positive;
-    masked = n.f_u[t].transpose();
-    for (int i = 0; i < NU; ++i)
-      if (n.u_free[t](i) == Scalar(0)) masked.row(i).setZero();
-    cache.feedforward_gain[t] = q_uu_llt.solve(masked);
-    cache.feedforward_gain[t] = -cache.feedforward_gain[t];
-    masked = n.K[t];
+    rhs = n.f_u[t].transpose();
+    gain = n.K[t];
     for (int i = 0; i < NU; ++i)
       if (n.u_free[t](i) == Scalar(0)) {
-        masked.row(i).setZero();
-        cache.feedforward_gain[t].row(i).setZero();  // exactly zero (not -0) for a clamped control
+        rhs.row(i).setZero();
+        gain.row(i).setZero();
       }
+    cache.feedforward_gain[t] = -q_uu_llt.solve(rhs);
+    for (int i = 0; i < NU; ++i)  // exactly zero (not -0) for a clamped control
+      if (n.u_free[t](i) == Scalar(0)) cache.feedforward_gain[t].row(i).setZero();
     closed_loop = n.f_x[t];
     // lazyProduct: at 13..14 x 7 x 13..14 Eigen's default GEMM path costs more than the products themselves
-    // (prepare_sensitivity 268 us with it, 140 us lazy, T = 100; column-wise vector solves were slower
-    // than this one matrix solve, 200 us).
-    closed_loop.noalias() += n.f_u[t].lazyProduct(masked);
+    // (prepare_sensitivity at T = 100: 268 us with it and per-column masked solves, 140 us with it lazy
+    // and this one matrix solve; lazy with per-column vector solves 200 us).
+    closed_loop.noalias() += n.f_u[t].lazyProduct(gain);
     cache.value_transition[t] = closed_loop.transpose();
     if (!all_finite(cache.value_transition[t]) || !all_finite(cache.feedforward_gain[t])) return AdjustStatus::invalid_input;
   }
