@@ -1,8 +1,8 @@
 # Simulated CiA 402 drives (CANopen slaves over any CanTransport: SocketCAN/vcan or the in-memory bus).
 # The joints behind them: independent joints (always), or the CVODE arm plant (retro::sim::PlantJoints,
 # built when sim_hal is part of the build), and the hardware-in-the-loop arm for the lockstep runner
-# (retro::sim::CanLockstepArm: master + in-memory bus + drives on the runner's plant).
-add_library(sim_drives STATIC src/sim_drive.cpp)
+# (retro::sim::CanLockstepArm: master + in-memory bus or SocketCAN link + drives on the runner's plant).
+add_library(sim_drives STATIC src/sim_drive.cpp src/socketcan_lockstep_link.cpp)
 add_library(retro::sim_drives ALIAS sim_drives)
 target_include_directories(sim_drives PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

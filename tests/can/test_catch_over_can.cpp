@@ -37,7 +37,14 @@
 //    chase of the reference), so CSP too is asserted up to the retreat.
 //  * miss distance: |d miss| <= 3 max |d tcp| (the TCP positions and one tick of their motion, which the
 //    sub-tick closest approach uses).
+//
+// CatchOverSocketCan runs the same two catches over a kernel CAN interface, vcan0 (the master and the
+// drives on two SocketCAN sockets, retro::sim::SocketCanLockstepLink), in the QEMU VM of tests/vm
+// (`ctest -L vm`); without vcan0 it skips. Every check above applies, and more: the frames are the same
+// frames in the same order as on the in-memory bus, so the run must be bit-identical to the in-memory run
+// (every tick's joint state, command and controller state), with nothing dropped or waited for in vain.
 #include <gtest/gtest.h>
+#include <net/if.h>
 
 #include <algorithm>
 #include <cmath>
@@ -70,10 +77,13 @@ tools::CatchConfig matched_config(control::CommandInterface iface, int enable_de
   return cfg;
 }
 
+constexpr const char* kVcan = "vcan0";
+
 Run run(control::CommandInterface iface, tools::ArmBackend backend, int enable_delay_ticks = 1) {
   const tools::CatchConfig cfg = matched_config(iface, enable_delay_ticks);
   Run r;
-  r.summary = tools::run_catch(cfg, cfg.default_throw, cfg.seed, cfg.controller.method, "default", &r.trace, backend);
+  r.summary =
+      tools::run_catch(cfg, cfg.default_throw, cfg.seed, cfg.controller.method, "default", &r.trace, backend, kVcan);
   return r;
 }
 
@@ -141,16 +151,21 @@ double cst_bound(const Run& direct, const tools::CatchConfig& cfg, const sim::Ca
   return 2.0 * bound;
 }
 
-void check(control::CommandInterface iface) {
+// The catch over CAN (in-memory bus or vcan0) against the direct run; returns the CAN run.
+Run check(control::CommandInterface iface, tools::ArmBackend backend) {
   const bool torque = iface == control::CommandInterface::torque;
-  const char* name = torque ? "CST" : "CSP";
-  const Run can = run(iface, tools::ArmBackend::can);
-  ASSERT_TRUE(can.summary.can.has_value());
+  const bool socket = backend == tools::ArmBackend::socketcan;
+  const char* name = torque ? (socket ? "CST over vcan0" : "CST") : (socket ? "CSP over vcan0" : "CSP");
+  Run can = run(iface, backend);
+  EXPECT_TRUE(can.summary.can.has_value()) << can.summary.status;
+  if (!can.summary.can) return can;
   const tools::CanSummary& c = *can.summary.can;
-  ASSERT_GT(c.enabled_at_s, 0.0);
+  EXPECT_GT(c.enabled_at_s, 0.0);
+  if (c.enabled_at_s <= 0.0) return can;
   const int start_ticks = static_cast<int>(std::llround(c.enabled_at_s / kPeriod));
   const Run direct = run(iface, tools::ArmBackend::direct, start_ticks);
-  const Run direct_default = run(iface, tools::ArmBackend::direct);  // SimArm enabled after one tick
+  // SimArm enabled after one tick (printed and checked in-memory only: the VM runs under TCG, ~200x slower)
+  const Run direct_default = socket ? Run{} : run(iface, tools::ArmBackend::direct);
   const double t_retreat = retreat_start(direct);
   // Both modes are asserted up to the retreat: there the position limiter chases the retreat reference
   // bang-bang at the acceleration limit (a known limiter behaviour, docs/controller.md), which amplifies
@@ -165,22 +180,25 @@ void check(control::CommandInterface iface) {
   std::printf("[ info ] %s: direct %s miss %.4f mm (default start: %.4f mm), CAN %s miss %.4f mm, |d miss| %.3g mm; "
               "enabled at %.3f s; max |dq| %.3g rad at %.3f s (tolerance %.3g rad, %s), %.3g rad after; "
               "max |d tcp| %.3g mm; %llu frames, %.2f per cycle enabled, bus load %.1f %% (%.1f %% worst case), "
-              "limited %llu\n",
+              "limited %llu, dropped %llu, timeouts %llu (%s)\n",
               name, direct.summary.caught ? "caught" : "missed", direct.summary.miss_distance_m * 1e3,
               direct_default.summary.miss_distance_m * 1e3, can.summary.caught ? "caught" : "missed",
               can.summary.miss_distance_m * 1e3, dmiss * 1e3, c.enabled_at_s, d.max_dq, d.t_max_dq, tol_q,
               "until the retreat", d.max_dq_after, d.max_dtcp * 1e3,
               static_cast<unsigned long long>(c.frames), c.frames_per_cycle, 100 * c.bus_load, 100 * c.bus_load_worst,
-              static_cast<unsigned long long>(c.limited_commands));
+              static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped),
+              static_cast<unsigned long long>(c.timeouts), c.transport.c_str());
 
   // The drives came up: boot-up to operation enabled, before the throw, in the mode of the controller.
   EXPECT_TRUE(c.operation_enabled);
   EXPECT_LT(c.enabled_at_s, 0.1);
   EXPECT_EQ(c.mode, torque ? "cst" : "csp");
+  EXPECT_EQ(c.transport, socket ? std::string("socketcan:") + kVcan : std::string("memory"));
   // No trip, nothing lost, late or malformed; every command passed the master unshaped and accepted.
   EXPECT_EQ(c.trips, 0u);
   EXPECT_EQ(c.trip_reason, "none");
   EXPECT_EQ(c.dropped, 0u);
+  EXPECT_EQ(c.timeouts, 0u);
   EXPECT_EQ(c.malformed_frames, 0u);
   EXPECT_EQ(c.missed_syncs, 0u);
   EXPECT_EQ(c.rejected_commands, 0u);
@@ -188,7 +206,9 @@ void check(control::CommandInterface iface) {
   EXPECT_GT(c.frames_per_cycle, 21.0);  // SYNC + 7 RPDO1 + 7 TPDO1 + 7 TPDO2 (+ heartbeats)
   // The same outcome: caught, the same end, every controller state on the same tick.
   EXPECT_TRUE(direct.summary.caught);
-  EXPECT_TRUE(direct_default.summary.caught);
+  if (!socket) {
+    EXPECT_TRUE(direct_default.summary.caught);
+  }
   EXPECT_TRUE(can.summary.caught);
   EXPECT_EQ(can.summary.status, direct.summary.status);
   EXPECT_EQ(can.summary.controller_state, direct.summary.controller_state);
@@ -204,10 +224,46 @@ void check(control::CommandInterface iface) {
   EXPECT_GT(tol_q, 0.0);
   EXPECT_LE(d.max_dq, tol_q);
   EXPECT_LE(dmiss, 3.0 * d.max_dtcp + 1e-9);
+  return can;
+}
+
+// Over vcan0: the checks against the direct run, then bit identity with the in-memory bus.
+void check_socketcan(control::CommandInterface iface) {
+  if (::if_nametoindex(kVcan) == 0) GTEST_SKIP() << "no vcan0 (runs in the QEMU VM: ctest -L vm)";
+  const Run sock = check(iface, tools::ArmBackend::socketcan);
+  const Run mem = run(iface, tools::ArmBackend::can);
+  ASSERT_TRUE(sock.summary.can.has_value());
+  ASSERT_TRUE(mem.summary.can.has_value());
+  ASSERT_EQ(sock.trace.size(), mem.trace.size());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < sock.trace.size(); ++i) {
+    const tools::TraceRow& a = sock.trace[i];
+    const tools::TraceRow& b = mem.trace[i];
+    const bool same = a.t_s == b.t_s && a.state == b.state && a.q == b.q && a.q_cmd == b.q_cmd && a.ball == b.ball &&
+                      a.cmd == b.cmd && a.tcp == b.tcp;
+    if (!same && differing++ == 0) ADD_FAILURE() << "first differing tick at t = " << a.t_s << " s";
+  }
+  EXPECT_EQ(differing, 0u);
+  EXPECT_EQ(sock.summary.miss_distance_m, mem.summary.miss_distance_m);
+  EXPECT_EQ(sock.summary.status, mem.summary.status);
+  EXPECT_EQ(sock.summary.can->frames, mem.summary.can->frames);
+  EXPECT_EQ(sock.summary.can->payload_bytes, mem.summary.can->payload_bytes);
+  EXPECT_EQ(sock.summary.can->bus_load, mem.summary.can->bus_load);
+  std::printf("[ info ] %s over vcan0: %zu ticks bit-identical to the in-memory bus, %llu frames through the kernel\n",
+              iface == control::CommandInterface::torque ? "CST" : "CSP", sock.trace.size() - differing,
+              static_cast<unsigned long long>(sock.summary.can->frames));
 }
 
 }  // namespace
 
-TEST(CatchOverCan, PositionModeCatchMatchesTheDirectRun) { check(control::CommandInterface::position); }
+TEST(CatchOverCan, PositionModeCatchMatchesTheDirectRun) { check(control::CommandInterface::position, tools::ArmBackend::can); }
 
-TEST(CatchOverCan, TorqueModeCatchMatchesTheDirectRun) { check(control::CommandInterface::torque); }
+TEST(CatchOverCan, TorqueModeCatchMatchesTheDirectRun) { check(control::CommandInterface::torque, tools::ArmBackend::can); }
+
+TEST(CatchOverSocketCan, PositionModeCatchOverVcanMatchesTheDirectRunAndTheInMemoryBus) {
+  check_socketcan(control::CommandInterface::position);
+}
+
+TEST(CatchOverSocketCan, TorqueModeCatchOverVcanMatchesTheDirectRunAndTheInMemoryBus) {
+  check_socketcan(control::CommandInterface::torque);
+}

@@ -89,6 +89,12 @@ TEST(SimCommand, BadInputNamesFileLineAndField) {
   r = run("--method nonsense");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.out.find("--method"), std::string::npos) << r.out;
+  // A CAN interface that does not exist: a clear status, nothing run (the catch over vcan0 itself runs
+  // in the QEMU VM, CatchOverSocketCan in tests/can).
+  r = run("--can-interface nosuchcan0");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("invalid_argument: nosuchcan0: no_such_interface"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("CAUGHT"), std::string::npos) << r.out;
 }
 
 }  // namespace

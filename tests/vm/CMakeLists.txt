@@ -1,10 +1,16 @@
 # The SocketCAN tests on a real kernel CAN stack: boot Debian's kernel (downloaded once with apt-get
 # download, cached in ~/.cache/retro/vm, never installed) under QEMU TCG with vcan0 and run
-# test_can_socket inside. Label vm: Release suite only. Exit 77 = skipped (no qemu/busybox).
+# test_can_socket inside, and the full catch over vcan0 (test_catch_over_can: CatchOverSocketCan, CSP and
+# CST) when the tool code is built. Label vm: Release suite only. Exit 77 = skipped (no qemu/busybox).
 if(TARGET test_can_socket)
+  set(vm_tests $<TARGET_FILE:test_can_socket>)
+  if(TARGET test_catch_over_can)
+    # Only the vcan cases: the in-memory ones run natively, and TCG runs this code ~200x slower.
+    list(APPEND vm_tests "$<TARGET_FILE:test_catch_over_can>=CatchOverSocketCan.*")
+  endif()
   add_test(NAME vm_socketcan
-           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_vm.sh" "${CMAKE_CURRENT_BINARY_DIR}" $<TARGET_FILE:test_can_socket>)
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_vm.sh" "${CMAKE_CURRENT_BINARY_DIR}" ${vm_tests})
   # realtime_cpu: not beside `retro timing --rt` (a SCHED_FIFO thread), which starves the guest's timers.
-  set_tests_properties(vm_socketcan PROPERTIES LABELS "vm;can" TIMEOUT 420 SKIP_RETURN_CODE 77 COST 100
+  set_tests_properties(vm_socketcan PROPERTIES LABELS "vm;can" TIMEOUT 900 SKIP_RETURN_CODE 77 COST 100
                        RESOURCE_LOCK realtime_cpu)
 endif()

@@ -17,8 +17,10 @@ cd /tmp
 if [ "$result" = PASS ]; then
   for t in /tests/*; do
     [ -x "$t" ] || continue
-    echo "=== RUN $t"
-    "$t" --gtest_color=no || { echo "=== FAILED $t"; result=FAIL; }
+    filter='*'
+    [ -f "$t.filter" ] && filter=$(cat "$t.filter")
+    echo "=== RUN $t ($filter)"
+    "$t" --gtest_color=no "--gtest_filter=$filter" || { echo "=== FAILED $t"; result=FAIL; }
   done
 fi
 echo "RETRO_VM_RESULT: $result"

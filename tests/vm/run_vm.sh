@@ -2,8 +2,8 @@
 # Boot the test VM (Debian kernel, busybox initramfs with can-utils and our test binaries) under QEMU
 # TCG and run the SocketCAN tests on vcan0. Exit 0 on the PASS marker, 1 otherwise, 77 (skip) when
 # qemu or busybox-static is missing. Never hangs: the guest runs under `timeout`.
-# Usage: run_vm.sh <work-dir> <test-binary>...
-# Env: RETRO_VM_CACHE (kernel cache, default ~/.cache/retro/vm), RETRO_VM_TIMEOUT (s, default 300).
+# Usage: run_vm.sh <work-dir> <test-binary>[=<gtest filter>]...
+# Env: RETRO_VM_CACHE (kernel cache, default ~/.cache/retro/vm), RETRO_VM_TIMEOUT (s, default 600).
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 work=${1:?work dir}; shift
@@ -30,7 +30,11 @@ copy_with_libs() {  # copy_with_libs <binary> <dest-dir>
 for tool in cansend candump cangen; do copy_with_libs "$(command -v $tool)" "$root/usr/bin"; done
 ipbin=$(command -v ip || true)
 if [ -n "$ipbin" ]; then copy_with_libs "$ipbin" "$root/usr/sbin"; fi  # iproute2 (busybox ip lacks vcan)
-for t in "$@"; do copy_with_libs "$t" "$root/tests"; done
+for arg in "$@"; do  # <binary>[=<gtest filter>]: the filter goes beside it as <name>.filter
+  t=${arg%%=*}
+  copy_with_libs "$t" "$root/tests"
+  if [ "$t" != "$arg" ]; then printf '%s\n' "${arg#*=}" > "$root/tests/$(basename "$t").filter"; fi
+done
 if [ -n "${RETRO_VM_EXTRA:-}" ]; then for x in $RETRO_VM_EXTRA; do copy_with_libs "$x" "$root/usr/bin"; done; fi
 (cd "$root" && find . -print0 | cpio --null -o -H newc --quiet | gzip -1) > "$work/initramfs.cpio.gz"
 kernel="$kdir/vmlinux"
@@ -39,7 +43,7 @@ log="$work/vm.log"
 echo "run_vm: booting $(basename "$kdir") ($(basename "$kernel")) with $# test binaries"
 t0=$SECONDS
 set +e
-timeout --kill-after=10 "${RETRO_VM_TIMEOUT:-300}" qemu-system-x86_64 -accel tcg -cpu max -m 1024 -smp 1 \
+timeout --kill-after=10 "${RETRO_VM_TIMEOUT:-600}" qemu-system-x86_64 -accel tcg -cpu max -m 1024 -smp 1 \
   -nographic -no-reboot -kernel "$kernel" -initrd "$work/initramfs.cpio.gz" \
   -append "console=ttyS0 panic=-1 loglevel=3 no_timer_check" > "$log" 2>&1 < /dev/null
 rc=$?

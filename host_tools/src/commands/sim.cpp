@@ -8,6 +8,7 @@
 //   retro sim --over-can                        the same catch through the CANopen master, an in-memory CAN bus
 //                                               and seven simulated CiA 402 drives on the plant (CSP or CST from
 //                                               controller.command_interface; docs/hal.md)
+//   retro sim --can-interface vcan0             the same over a kernel CAN interface (two SocketCAN sockets)
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -49,12 +50,14 @@ nlohmann::json to_json(const ThrowSummary& s) {
   if (s.can) {
     const auto& c = *s.can;
     j["can"] = {{"mode", c.mode},
+                {"transport", c.transport},
                 {"operation_enabled", c.operation_enabled},
                 {"enabled_at_s", c.enabled_at_s},
                 {"cycles", c.cycles},
                 {"frames", c.frames},
                 {"payload_bytes", c.payload_bytes},
                 {"dropped", c.dropped},
+                {"timeouts", c.timeouts},
                 {"frames_per_cycle", c.frames_per_cycle},
                 {"bus_load", c.bus_load},
                 {"bus_load_worst", c.bus_load_worst},
@@ -78,13 +81,15 @@ void print_human(const ThrowSummary& s) {
   std::printf("\n");
   if (s.can) {
     const auto& c = *s.can;
-    std::printf("%-24s CAN %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus load "
-                "%.1f %% of 1 Mbit/s (%.1f %% worst-case stuffing); trips %llu (%s), limited %llu, dropped %llu\n",
-                "", c.mode.c_str(), c.operation_enabled ? "operation enabled" : "NOT operation enabled",
+    std::printf("%-24s CAN %s over %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus "
+                "load %.1f %% of 1 Mbit/s (%.1f %% worst-case stuffing); trips %llu (%s), limited %llu, dropped %llu, "
+                "timeouts %llu\n",
+                "", c.mode.c_str(), c.transport.c_str(), c.operation_enabled ? "operation enabled" : "NOT operation enabled",
                 c.enabled_at_s, static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.cycles),
                 c.frames_per_cycle, 100.0 * c.bus_load, 100.0 * c.bus_load_worst,
                 static_cast<unsigned long long>(c.trips), c.trip_reason.c_str(),
-                static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped));
+                static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped),
+                static_cast<unsigned long long>(c.timeouts));
   }
 }
 
@@ -99,7 +104,7 @@ std::string read_text(const std::string& path) {
 
 int run_sim(int argc, char** argv) {
   CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
-  std::string config_path, scenario_path, trace_path, plot_path, method_name;
+  std::string config_path, scenario_path, trace_path, plot_path, method_name, can_interface;
   bool json = false, regret = false, over_can = false;
   int random_throws = 0;
   std::uint64_t seed = 0;
@@ -122,6 +127,9 @@ int run_sim(int argc, char** argv) {
   app.add_flag("--over-can", over_can,
                "run the arm through the CANopen master, an in-memory CAN bus and seven simulated CiA 402 drives on "
                "the plant (CSP or CST from controller.command_interface) and print the CAN statistics");
+  app.add_option("--can-interface", can_interface,
+                 "as --over-can, but over this SocketCAN interface (e.g. vcan0: two sockets, the kernel's CAN stack "
+                 "in between); the interface must carry no other traffic");
   CLI11_PARSE(app, argc, argv);
   seed_given = seed_opt->count() > 0;
   if (!scenario_path.empty() && random_throws > 0) {
@@ -189,15 +197,17 @@ int run_sim(int argc, char** argv) {
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<retro::tools::TraceRow> trace;
     const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty());
-    const auto backend = over_can ? retro::tools::ArmBackend::can : retro::tools::ArmBackend::direct;
+    const auto backend = !can_interface.empty() ? retro::tools::ArmBackend::socketcan
+                         : over_can             ? retro::tools::ArmBackend::can
+                                                : retro::tools::ArmBackend::direct;
     ThrowSummary s = retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name,
-                                             want_trace ? &trace : nullptr, backend);
+                                             want_trace ? &trace : nullptr, backend, can_interface);
     if (regret || method == retro::control::Method::oracle) {
       const ThrowSummary o = method == retro::control::Method::oracle
                                  ? s
                                  : retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed,
                                                            retro::control::Method::oracle, jobs[i].name, nullptr,
-                                                           backend);
+                                                           backend, can_interface);
       s.regret = s.cost - o.cost;
       s.control_cost_difference = s.control_cost - o.control_cost;
     }

@@ -21,6 +21,7 @@
 #include "retro/model/panda.hpp"
 #if defined(RETRO_SIM_DRIVES_HAVE_PLANT)
 #include "retro/sim/drives/can_lockstep_arm.hpp"
+#include "retro/sim/drives/socketcan_lockstep_link.hpp"
 #endif
 
 namespace retro::tools {
@@ -520,7 +521,8 @@ namespace {
 // run_catch at horizon T; `s` has the scenario and method names.
 template <int T>
 ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                          control::Method method, std::vector<TraceRow>* trace, ArmBackend backend, ThrowSummary s) {
+                          control::Method method, std::vector<TraceRow>* trace, ArmBackend backend,
+                          const std::string& can_interface, ThrowSummary s) {
   World<T> world;
   world.planner = std::make_unique<Planner<T>>(world.arm);
   world.planner->configure(cfg.planner);
@@ -540,11 +542,23 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   // The arm: the runner's SimArm, or (over CAN) the CANopen master in front of drives on the same plant.
 #if defined(RETRO_SIM_DRIVES_HAVE_PLANT)
   std::unique_ptr<sim::CanLockstepArm> can;
+  std::unique_ptr<sim::SocketCanLockstepLink> socket_link;
   const bool torque = cs.command_interface == control::CommandInterface::torque;
-  if (backend == ArmBackend::can) {
-    can = std::make_unique<sim::CanLockstepArm>(
-        *runner, sim::panda_can_config(runner->plant(), torque ? hal::ControlMode::torque : hal::ControlMode::position,
-                                       sc.control_period));
+  if (backend == ArmBackend::socketcan) {
+    socket_link = std::make_unique<sim::SocketCanLockstepLink>();
+    sim::SocketCanLinkConfig lc{};
+    lc.interface = can_interface.c_str();
+    const hal::CanStatus cst = socket_link->open(lc);
+    if (cst != hal::CanStatus::ok) {
+      s.status = "invalid_argument: " + can_interface + ": " + hal::to_string(cst);
+      return s;
+    }
+  }
+  if (backend != ArmBackend::direct) {
+    const sim::CanLockstepConfig cc = sim::panda_can_config(
+        runner->plant(), torque ? hal::ControlMode::torque : hal::ControlMode::position, sc.control_period);
+    can = socket_link ? std::make_unique<sim::CanLockstepArm>(*runner, cc, *socket_link)
+                      : std::make_unique<sim::CanLockstepArm>(*runner, cc);
     if (can->start() != hal::Status::ok) {
       s.status = "invalid_argument: the CAN master rejected its configuration";
       return s;
@@ -552,7 +566,8 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   }
   hal::Arm& arm = can ? can->arm() : runner->arm();
 #else
-  if (backend == ArmBackend::can) {
+  (void)can_interface;
+  if (backend != ArmBackend::direct) {
     s.status = "invalid_argument: built without the simulated CiA 402 drives (sim_drives)";
     return s;
   }
@@ -573,12 +588,14 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
     const hal::CanopenMaster& m = can->master();
     CanSummary c;
     c.mode = torque ? "cst" : "csp";
+    c.transport = socket_link ? "socketcan:" + can_interface : std::string("memory");
     c.operation_enabled = st.all_operation_enabled;
     c.enabled_at_s = st.enabled_at >= 0 ? hal::to_seconds(st.enabled_at) : -1.0;
     c.cycles = st.cycles;
     c.frames = st.frames;
     c.payload_bytes = st.payload_bytes;
     c.dropped = st.dropped;
+    c.timeouts = st.timeouts;
     c.frames_per_cycle = st.enabled_cycles > 0 ? static_cast<double>(st.enabled_frames) / st.enabled_cycles : 0.0;
     c.bus_load = st.bus_load(sc.control_period, false);
     c.bus_load_worst = st.bus_load(sc.control_period, true);
@@ -625,9 +642,10 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
 template <std::size_t... I>
 ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg, const sim::BallThrow& ball_throw,
                               std::uint64_t seed, control::Method method, std::vector<TraceRow>* trace,
-                              ArmBackend backend, ThrowSummary s) {
+                              ArmBackend backend, const std::string& can_interface, ThrowSummary s) {
   const bool ran = ((cfg.horizon_steps == kCatchHorizons[I] &&
-                     (s = run_catch_at<kCatchHorizons[I]>(cfg, ball_throw, seed, method, trace, backend, s), true)) ||
+                     (s = run_catch_at<kCatchHorizons[I]>(cfg, ball_throw, seed, method, trace, backend, can_interface, s),
+                      true)) ||
                     ...);
   if (!ran)  // parse_catch_config refuses these; a config built in code may still hold one
     s.status = "invalid_settings: planner.horizon_steps " + std::to_string(cfg.horizon_steps) + " (supported: " +
@@ -639,12 +657,12 @@ ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg,
 
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
-                       ArmBackend backend) {
+                       ArmBackend backend, const std::string& can_interface) {
   ThrowSummary s;
   s.scenario = scenario_name;
   s.method = control::to_string(method);
   return dispatch_horizon(std::make_index_sequence<std::size(kCatchHorizons)>{}, cfg, ball_throw, seed, method, trace,
-                          backend, std::move(s));
+                          backend, can_interface, std::move(s));
 }
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows) {

@@ -45,15 +45,18 @@ class CycleTask final : public hal::PeriodicTask {
 }  // namespace
 
 struct CanLockstepArm::Parts {
-  Parts(LockstepRunner& r, const CanLockstepConfig& c)
+  Parts(LockstepRunner& r, const CanLockstepConfig& c, CanLockstepLink* external)
       : runner(r),
         config(c),
+        own(external == nullptr ? std::make_unique<MemoryLockstepLink>() : nullptr),
+        link(external == nullptr ? *own : *external),
         joints(r.plant()),
-        master(bus.endpoint(0), c.master),
-        drives(bus.endpoint(1), c.drives, &joints) {}
+        master(link.master_end(), c.master),
+        drives(link.drive_end(), c.drives, &joints) {}
   LockstepRunner& runner;
   CanLockstepConfig config;
-  MemoryCanBus bus{};
+  std::unique_ptr<MemoryLockstepLink> own;  // the default in-memory bus, when no link was given
+  CanLockstepLink& link;
   PlantJoints joints;
   hal::CanopenMaster master;
   SimDriveSet drives;
@@ -73,9 +76,10 @@ CycleTask::CycleTask(CanLockstepArm::Parts& p, hal::PeriodicTask& inner) noexcep
 hal::TickOutcome CycleTask::tick(hal::Nanoseconds now) noexcept {
   CanLockstepStats& s = p_.stats;
   const CanLockstepConfig& c = p_.config;
-  const std::uint64_t frames0 = p_.bus.frames();
-  const double wire0 = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false);
-  const double worst0 = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true);
+  const hal::WireTally& wire = p_.link.tally();
+  const std::uint64_t frames0 = wire.frames;
+  const double wire0 = wire.seconds(c.nominal_bitrate, c.data_bitrate, false);
+  const double worst0 = wire.seconds(c.nominal_bitrate, c.data_bitrate, true);
   const hal::TickOutcome o = cycle_.tick(now);  // cycle_input, the controller, cycle_output (RPDOs, SYNC)
   const bool enabled = p_.master.state() == hal::ArmState::enabled;
   p_.drives.poll(now);  // the SYNC: demand -> plant, world to t + period, TPDOs
@@ -87,20 +91,27 @@ hal::TickOutcome CycleTask::tick(hal::Nanoseconds now) noexcept {
   if (enabled) {
     if (s.enabled_at < 0) s.enabled_at = now;
     ++s.enabled_cycles;
-    s.enabled_frames += p_.bus.frames() - frames0;
-    s.enabled_wire_s += p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false) - wire0;
-    s.enabled_wire_worst_s += p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true) - worst0;
+    s.enabled_frames += wire.frames - frames0;
+    s.enabled_wire_s += wire.seconds(c.nominal_bitrate, c.data_bitrate, false) - wire0;
+    s.enabled_wire_worst_s += wire.seconds(c.nominal_bitrate, c.data_bitrate, true) - worst0;
   }
-  s.frames = p_.bus.frames();
-  s.payload_bytes = p_.bus.payload_bytes();
-  s.dropped = p_.bus.endpoint(0).dropped() + p_.bus.endpoint(1).dropped();
-  s.wire_s = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, false);
-  s.wire_worst_s = p_.bus.wire_seconds(c.nominal_bitrate, c.data_bitrate, true);
+  s.frames = wire.frames;
+  s.payload_bytes = wire.payload_bytes;
+  s.dropped = p_.link.dropped();
+  s.timeouts = p_.link.timeouts();
+  s.wire_s = wire.seconds(c.nominal_bitrate, c.data_bitrate, false);
+  s.wire_worst_s = wire.seconds(c.nominal_bitrate, c.data_bitrate, true);
   return o;
 }
 
 CanLockstepArm::CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config)
-    : p_(std::make_unique<Parts>(runner, config)) {
+    : CanLockstepArm(runner, config, nullptr) {}
+
+CanLockstepArm::CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config, CanLockstepLink& link)
+    : CanLockstepArm(runner, config, &link) {}
+
+CanLockstepArm::CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config, CanLockstepLink* link)
+    : p_(std::make_unique<Parts>(runner, config, link)) {
   p_->joints.set_advance(&Parts::advance, p_.get());
   p_->joints.brake_release_syncs = config.brake_release_syncs;
 }
@@ -119,7 +130,8 @@ hal::Arm& CanLockstepArm::arm() noexcept { return p_->master; }
 hal::CanopenMaster& CanLockstepArm::master() noexcept { return p_->master; }
 SimDriveSet& CanLockstepArm::drives() noexcept { return p_->drives; }
 PlantJoints& CanLockstepArm::joints() noexcept { return p_->joints; }
-MemoryCanBus& CanLockstepArm::bus() noexcept { return p_->bus; }
+MemoryCanBus* CanLockstepArm::memory_bus() noexcept { return p_->own ? &p_->own->bus() : nullptr; }
+CanLockstepLink& CanLockstepArm::link() noexcept { return p_->link; }
 const CanLockstepStats& CanLockstepArm::stats() const noexcept { return p_->stats; }
 
 hal::PeriodicTask& CanLockstepArm::task(hal::PeriodicTask& inner) {

@@ -10,6 +10,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "retro/hal/linux/can_frame.hpp"
+
 namespace retro::hal {
 
 [[nodiscard]] constexpr std::uint32_t classic_frame_bits(std::size_t n, bool worst_case_stuffing) noexcept {
@@ -45,5 +47,35 @@ struct FdFrameBits {
   const FdFrameBits b = fd_frame_bits(n, worst);
   return b.nominal_bits / nominal_rate + b.data_bits / (brs ? data_rate : nominal_rate);
 }
+
+// What went over one bus: frames, payload bytes and wire bits (base-id frames, the counts above), for
+// bus-load figures. One tally serves every transport that counts (the in-memory bus, the SocketCAN
+// lockstep link), so their figures are computed the same way.
+struct WireTally {
+  std::uint64_t frames = 0;
+  std::uint64_t payload_bytes = 0;
+  std::uint64_t nominal_bits[2] = {0, 0};  // [no stuffing, worst-case stuffing]
+  std::uint64_t data_bits[2] = {0, 0};     // FD data phase with BRS
+
+  constexpr void add(const CanFrame& f) noexcept {
+    ++frames;
+    payload_bytes += f.len;
+    for (int w = 0; w < 2; ++w) {
+      if ((f.flags & can_flag::fd) != 0) {
+        const FdFrameBits b = fd_frame_bits(f.len, w == 1);
+        nominal_bits[w] += b.nominal_bits;
+        ((f.flags & can_flag::brs) != 0 ? data_bits[w] : nominal_bits[w]) += b.data_bits;
+      } else {
+        nominal_bits[w] += classic_frame_bits(f.len, w == 1);
+      }
+    }
+  }
+  // Seconds on the wire of every frame counted, at the given bit rates (bit/s; the FD data phase at
+  // data_rate when BRS is set); worst_case: with the worst-case bit stuffing.
+  [[nodiscard]] constexpr double seconds(double nominal_rate, double data_rate, bool worst_case) const noexcept {
+    const int w = worst_case ? 1 : 0;
+    return static_cast<double>(nominal_bits[w]) / nominal_rate + static_cast<double>(data_bits[w]) / data_rate;
+  }
+};
 
 }  // namespace retro::hal

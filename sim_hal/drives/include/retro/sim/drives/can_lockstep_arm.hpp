@@ -1,6 +1,7 @@
 #pragma once
 // Hardware in the loop under the lockstep runner: the arm a task sees is the CANopen master
-// (hal::CanopenMaster), talking over an in-memory CAN bus to seven simulated CiA 402 drives whose joints
+// (hal::CanopenMaster), talking over a CanLockstepLink (by default the in-memory bus; or two SocketCAN
+// sockets on vcan0, SocketCanLockstepLink) to seven simulated CiA 402 drives whose joints
 // are the runner's CVODE plant (PlantJoints). Ball sensor, clock and random stream stay the runner's, so
 // the same controller runs against the same physics as with the runner's direct SimArm, with every joint
 // value passing the CAN units (increments, increments/s, per-mille torque) and the master's limiter.
@@ -25,7 +26,7 @@
 #include <memory>
 
 #include "retro/hal/linux/canopen_master.hpp"
-#include "retro/sim/drives/memory_can_bus.hpp"
+#include "retro/sim/drives/can_lockstep_link.hpp"
 #include "retro/sim/drives/plant_joints.hpp"
 #include "retro/sim/drives/sim_drive.hpp"
 #include "retro/sim/lockstep_runner.hpp"
@@ -57,7 +58,8 @@ struct CanLockstepStats {
   std::uint64_t cycles = 0;           // master cycles (ticks) run
   std::uint64_t frames = 0;           // frames on the bus (both directions)
   std::uint64_t payload_bytes = 0;
-  std::uint64_t dropped = 0;          // frames a full in-memory queue dropped
+  std::uint64_t dropped = 0;          // frames lost between the ends (CanLockstepLink::dropped)
+  std::uint64_t timeouts = 0;         // receives that gave up waiting for the other end (CanLockstepLink::timeouts)
   double wire_s = 0.0;                // seconds on the wire (no stuffing) at the configured bit rates
   double wire_worst_s = 0.0;          // with worst-case bit stuffing
   hal::Nanoseconds enabled_at = -1;   // first tick the master reported the arm enabled (-1: never)
@@ -75,8 +77,10 @@ struct CanLockstepStats {
 
 class CanLockstepArm {
  public:
-  // `runner` must outlive this object; its plant backs the drives.
+  // `runner` must outlive this object; its plant backs the drives. The bus is an in-memory one of its own.
   CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config);
+  // The same over the caller's link (open, and outliving this object), e.g. SocketCanLockstepLink.
+  CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config, CanLockstepLink& link);
   CanLockstepArm(const CanLockstepArm&) = delete;
   CanLockstepArm& operator=(const CanLockstepArm&) = delete;
   ~CanLockstepArm();
@@ -89,7 +93,9 @@ class CanLockstepArm {
   [[nodiscard]] hal::CanopenMaster& master() noexcept;
   [[nodiscard]] SimDriveSet& drives() noexcept;
   [[nodiscard]] PlantJoints& joints() noexcept;
-  [[nodiscard]] MemoryCanBus& bus() noexcept;
+  // The in-memory bus (inject frames, take it down), or nullptr when the arm runs over the caller's link.
+  [[nodiscard]] MemoryCanBus* memory_bus() noexcept;
+  [[nodiscard]] CanLockstepLink& link() noexcept;
   // The task for runner.run(): one CAN cycle around inner.tick() per period (see the top of this file).
   // The returned task lives as long as this object; one inner task per CanLockstepArm.
   [[nodiscard]] hal::PeriodicTask& task(hal::PeriodicTask& inner);
@@ -98,6 +104,7 @@ class CanLockstepArm {
   struct Parts;
 
  private:
+  CanLockstepArm(LockstepRunner& runner, const CanLockstepConfig& config, CanLockstepLink* link);
   std::unique_ptr<Parts> p_;
 };
 

@@ -63,43 +63,30 @@ class MemoryCanBus {
     }
   }
   Endpoint& endpoint(std::size_t i) noexcept { return endpoints_[i % kEndpoints]; }
+  const Endpoint& endpoint(std::size_t i) const noexcept { return endpoints_[i % kEndpoints]; }
   // Simulates the interface going down (send fails with interface_down).
   void set_down(bool down) noexcept { down_ = down; }
   // Injects a frame as if a foreign node sent it (delivered to every endpoint).
   void inject(const hal::CanFrame& f) noexcept {
     for (auto& e : endpoints_) e.push(f);
   }
-  [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
-  [[nodiscard]] std::uint64_t payload_bytes() const noexcept { return bytes_; }
-  // Seconds on the wire of every frame sent so far at the given bit rates (FD data phase at data_rate
-  // when BRS is set); worst_case: with the worst-case bit stuffing.
+  [[nodiscard]] std::uint64_t frames() const noexcept { return tally_.frames; }
+  [[nodiscard]] std::uint64_t payload_bytes() const noexcept { return tally_.payload_bytes; }
+  // Seconds on the wire of every frame sent so far (hal::WireTally::seconds).
   [[nodiscard]] double wire_seconds(double nominal_rate, double data_rate, bool worst_case) const noexcept {
-    const int w = worst_case ? 1 : 0;
-    return static_cast<double>(nominal_bits_[w]) / nominal_rate + static_cast<double>(data_bits_[w]) / data_rate;
+    return tally_.seconds(nominal_rate, data_rate, worst_case);
   }
+  [[nodiscard]] const hal::WireTally& tally() const noexcept { return tally_; }
 
  private:
   void deliver(std::size_t from, const hal::CanFrame& f) noexcept {
-    ++frames_;
-    bytes_ += f.len;
-    for (int w = 0; w < 2; ++w) {
-      if ((f.flags & hal::can_flag::fd) != 0) {
-        const hal::FdFrameBits b = hal::fd_frame_bits(f.len, w == 1);
-        nominal_bits_[w] += b.nominal_bits;
-        ((f.flags & hal::can_flag::brs) != 0 ? data_bits_[w] : nominal_bits_[w]) += b.data_bits;
-      } else {
-        nominal_bits_[w] += hal::classic_frame_bits(f.len, w == 1);
-      }
-    }
+    tally_.add(f);
     for (std::size_t i = 0; i < kEndpoints; ++i)
       if (i != from) endpoints_[i].push(f);
   }
   std::array<Endpoint, kEndpoints> endpoints_{};
   bool down_ = false;
-  std::uint64_t frames_ = 0;
-  std::uint64_t bytes_ = 0;
-  std::uint64_t nominal_bits_[2] = {0, 0};  // [no stuffing, worst-case stuffing]
-  std::uint64_t data_bits_[2] = {0, 0};
+  hal::WireTally tally_{};
 };
 
 }  // namespace retro::sim
