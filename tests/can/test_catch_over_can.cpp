@@ -79,12 +79,28 @@ tools::CatchConfig matched_config(control::CommandInterface iface, int enable_de
 
 constexpr const char* kVcan = "vcan0";
 
-Run run(control::CommandInterface iface, tools::ArmBackend backend, int enable_delay_ticks = 1) {
+Run run(control::CommandInterface iface, tools::ArmBackend backend, int enable_delay_ticks = 1, bool fd = false) {
   const tools::CatchConfig cfg = matched_config(iface, enable_delay_ticks);
+  tools::ArmRoute route(backend);
+  route.can_interface = kVcan;
+  route.can_fd = fd;
   Run r;
-  r.summary =
-      tools::run_catch(cfg, cfg.default_throw, cfg.seed, cfg.controller.method, "default", &r.trace, backend, kVcan);
+  r.summary = tools::run_catch(cfg, cfg.default_throw, cfg.seed, cfg.controller.method, "default", &r.trace, route);
   return r;
+}
+
+// Ticks on which two runs differ in time, state, joint state, command, TCP or ball (0: bit-identical).
+std::size_t differing_ticks(const Run& a_run, const Run& b_run) {
+  EXPECT_EQ(a_run.trace.size(), b_run.trace.size());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < std::min(a_run.trace.size(), b_run.trace.size()); ++i) {
+    const tools::TraceRow& a = a_run.trace[i];
+    const tools::TraceRow& b = b_run.trace[i];
+    const bool same = a.t_s == b.t_s && a.state == b.state && a.q == b.q && a.q_cmd == b.q_cmd && a.ball == b.ball &&
+                      a.cmd == b.cmd && a.tcp == b.tcp;
+    if (!same && differing++ == 0) ADD_FAILURE() << "first differing tick at t = " << a.t_s << " s";
+  }
+  return differing;
 }
 
 struct Comparison {
@@ -234,15 +250,7 @@ void check_socketcan(control::CommandInterface iface) {
   const Run mem = run(iface, tools::ArmBackend::can);
   ASSERT_TRUE(sock.summary.can.has_value());
   ASSERT_TRUE(mem.summary.can.has_value());
-  ASSERT_EQ(sock.trace.size(), mem.trace.size());
-  std::size_t differing = 0;
-  for (std::size_t i = 0; i < sock.trace.size(); ++i) {
-    const tools::TraceRow& a = sock.trace[i];
-    const tools::TraceRow& b = mem.trace[i];
-    const bool same = a.t_s == b.t_s && a.state == b.state && a.q == b.q && a.q_cmd == b.q_cmd && a.ball == b.ball &&
-                      a.cmd == b.cmd && a.tcp == b.tcp;
-    if (!same && differing++ == 0) ADD_FAILURE() << "first differing tick at t = " << a.t_s << " s";
-  }
+  const std::size_t differing = differing_ticks(sock, mem);
   EXPECT_EQ(differing, 0u);
   EXPECT_EQ(sock.summary.miss_distance_m, mem.summary.miss_distance_m);
   EXPECT_EQ(sock.summary.status, mem.summary.status);
@@ -254,11 +262,52 @@ void check_socketcan(control::CommandInterface iface) {
               static_cast<unsigned long long>(sock.summary.can->frames));
 }
 
+// The CAN FD PDO layout (CanopenMasterConfig::fd: TPDO1 carries position, velocity and torque in one
+// 16-byte frame with BRS, TPDO2 off) carries the same values, so the catch is bit-identical to the
+// classic layout's, in fewer frames and within one bus: 1 Mbit/s arbitration, 5 Mbit/s data.
+void check_fd_layout(control::CommandInterface iface) {
+  const Run classic = run(iface, tools::ArmBackend::can);
+  const Run fd = run(iface, tools::ArmBackend::can, 1, true);
+  ASSERT_TRUE(classic.summary.can.has_value());
+  ASSERT_TRUE(fd.summary.can.has_value());
+  const tools::CanSummary& c = *fd.summary.can;
+  std::printf("[ info ] %s, CAN FD layout: %s miss %.4f mm (classic %.4f mm); %.2f frames per cycle enabled (classic "
+              "%.2f), bus load %.1f %% at 1/5 Mbit/s (%.1f %% worst case; classic %.1f %% at 1 Mbit/s)\n",
+              iface == control::CommandInterface::torque ? "CST" : "CSP", fd.summary.caught ? "caught" : "missed",
+              fd.summary.miss_distance_m * 1e3, classic.summary.miss_distance_m * 1e3, c.frames_per_cycle,
+              classic.summary.can->frames_per_cycle, 100 * c.bus_load, 100 * c.bus_load_worst,
+              100 * classic.summary.can->bus_load);
+  EXPECT_TRUE(c.fd);
+  EXPECT_TRUE(c.operation_enabled);
+  EXPECT_EQ(c.trips, 0u);
+  EXPECT_EQ(c.dropped, 0u);
+  EXPECT_EQ(c.malformed_frames, 0u);
+  EXPECT_EQ(c.missed_syncs, 0u);
+  EXPECT_TRUE(fd.summary.caught);
+  EXPECT_EQ(differing_ticks(fd, classic), 0u);
+  EXPECT_EQ(fd.summary.miss_distance_m, classic.summary.miss_distance_m);
+  // SYNC + 7 RPDO1 + 7 TPDO1 (+ heartbeats) instead of 22.7; one bus carries it at 1 kHz.
+  EXPECT_LT(c.frames_per_cycle, 16.0);
+  EXPECT_GT(c.frames_per_cycle, 15.0);
+  EXPECT_LT(c.bus_load_worst, 1.0);
+  EXPECT_GT(classic.summary.can->bus_load, 1.0);
+}
+
 }  // namespace
 
-TEST(CatchOverCan, PositionModeCatchMatchesTheDirectRun) { check(control::CommandInterface::position, tools::ArmBackend::can); }
+TEST(CatchOverCan, PositionModeCatchMatchesTheDirectRun) {
+  check(control::CommandInterface::position, tools::ArmBackend::can);
+}
 
 TEST(CatchOverCan, TorqueModeCatchMatchesTheDirectRun) { check(control::CommandInterface::torque, tools::ArmBackend::can); }
+
+TEST(CatchOverCan, FdLayoutPositionModeCatchIsBitIdenticalToTheClassicLayout) {
+  check_fd_layout(control::CommandInterface::position);
+}
+
+TEST(CatchOverCan, FdLayoutTorqueModeCatchIsBitIdenticalToTheClassicLayout) {
+  check_fd_layout(control::CommandInterface::torque);
+}
 
 TEST(CatchOverSocketCan, PositionModeCatchOverVcanMatchesTheDirectRunAndTheInMemoryBus) {
   check_socketcan(control::CommandInterface::position);

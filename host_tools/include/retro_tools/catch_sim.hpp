@@ -107,10 +107,20 @@ enum class ArmBackend : std::uint8_t {
   socketcan,   // the same over two SocketCAN sockets on a kernel CAN interface (vcan0; SocketCanLockstepLink)
 };
 
+// The backend with its CAN options. Converts from an ArmBackend (the defaults below).
+struct ArmRoute {
+  ArmRoute(ArmBackend b = ArmBackend::direct) : backend(b) {}  // NOLINT(google-explicit-constructor): on purpose
+  ArmBackend backend = ArmBackend::direct;
+  std::string can_interface = "vcan0";  // socketcan: the interface (it must carry no other traffic)
+  bool can_fd = false;                  // can, socketcan: the CAN FD PDO layout (TPDO1 carries position,
+                                        // velocity and torque in one 16-byte frame with BRS; TPDO2 off)
+};
+
 // What the CAN path did (ArmBackend::can only).
 struct CanSummary {
   std::string mode;                 // "csp" (position) or "cst" (torque)
   std::string transport;            // "memory" or "socketcan:<interface>"
+  bool fd = false;                  // the CAN FD PDO layout (ArmRoute::can_fd)
   bool operation_enabled = false;   // every drive reported operation enabled
   double enabled_at_s = -1;         // when the master first reported the arm enabled (-1: never)
   std::uint64_t cycles = 0;         // master cycles (= ticks)
@@ -119,7 +129,7 @@ struct CanSummary {
   std::uint64_t dropped = 0;        // frames lost: a full in-memory queue, or kernel receive-queue overflows
   std::uint64_t timeouts = 0;       // socketcan: receives that gave up waiting for the other end's frames
   double frames_per_cycle = 0;      // while enabled
-  double bus_load = 0;              // while enabled: wire time / time at 1 Mbit/s classic CAN (1.0 = 100 %)
+  double bus_load = 0;              // while enabled: wire time / time at 1 Mbit/s (FD: data phase 5 Mbit/s) (1.0 = 100 %)
   double bus_load_worst = 0;        // the same with worst-case bit stuffing
   std::uint64_t trips = 0;
   std::string trip_reason = "none";
@@ -157,12 +167,12 @@ struct ThrowSummary {
 // `backend`: the same controller, runner, plant, camera and random stream either way; over CAN the
 // master's start-up and the drives' power sequence come first (the plant is braked until every drive is
 // operation enabled), and the status also names a trip (", trip <reason>"). ArmBackend::socketcan runs
-// the bus over `can_interface` (a SocketCAN interface this process may open, such as vcan0); when it
+// the bus over route.can_interface (a SocketCAN interface this process may open, such as vcan0); when it
 // cannot be opened the status is "invalid_argument: <interface>: <CanStatus>" and nothing runs. The planner has
 // cfg.horizon_steps knots (an unsupported value: status "invalid_settings: planner.horizon_steps ...").
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
-                       ArmBackend backend = ArmBackend::direct, const std::string& can_interface = "vcan0");
+                       const ArmRoute& route = ArmBackend::direct);
 
 // CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);

@@ -9,6 +9,7 @@
 //                                               and seven simulated CiA 402 drives on the plant (CSP or CST from
 //                                               controller.command_interface; docs/hal.md)
 //   retro sim --can-interface vcan0             the same over a kernel CAN interface (two SocketCAN sockets)
+//   retro sim --over-can --can-fd               the CAN FD PDO layout (one TPDO per axis)
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -51,6 +52,7 @@ nlohmann::json to_json(const ThrowSummary& s) {
     const auto& c = *s.can;
     j["can"] = {{"mode", c.mode},
                 {"transport", c.transport},
+                {"fd", c.fd},
                 {"operation_enabled", c.operation_enabled},
                 {"enabled_at_s", c.enabled_at_s},
                 {"cycles", c.cycles},
@@ -81,12 +83,13 @@ void print_human(const ThrowSummary& s) {
   std::printf("\n");
   if (s.can) {
     const auto& c = *s.can;
-    std::printf("%-24s CAN %s over %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus "
-                "load %.1f %% of 1 Mbit/s (%.1f %% worst-case stuffing); trips %llu (%s), limited %llu, dropped %llu, "
+    std::printf("%-24s CAN %s%s over %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus "
+                "load %.1f %% of %s (%.1f %% worst-case stuffing); trips %llu (%s), limited %llu, dropped %llu, "
                 "timeouts %llu\n",
-                "", c.mode.c_str(), c.transport.c_str(), c.operation_enabled ? "operation enabled" : "NOT operation enabled",
+                "", c.mode.c_str(), c.fd ? " (FD layout)" : "", c.transport.c_str(), c.operation_enabled ? "operation enabled" : "NOT operation enabled",
                 c.enabled_at_s, static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.cycles),
-                c.frames_per_cycle, 100.0 * c.bus_load, 100.0 * c.bus_load_worst,
+                c.frames_per_cycle, 100.0 * c.bus_load, c.fd ? "1 Mbit/s, FD data 5 Mbit/s" : "1 Mbit/s",
+                100.0 * c.bus_load_worst,
                 static_cast<unsigned long long>(c.trips), c.trip_reason.c_str(),
                 static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped),
                 static_cast<unsigned long long>(c.timeouts));
@@ -105,7 +108,7 @@ std::string read_text(const std::string& path) {
 int run_sim(int argc, char** argv) {
   CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
   std::string config_path, scenario_path, trace_path, plot_path, method_name, can_interface;
-  bool json = false, regret = false, over_can = false;
+  bool json = false, regret = false, over_can = false, can_fd = false;
   int random_throws = 0;
   std::uint64_t seed = 0;
   bool seed_given = false;
@@ -129,7 +132,9 @@ int run_sim(int argc, char** argv) {
                "the plant (CSP or CST from controller.command_interface) and print the CAN statistics");
   app.add_option("--can-interface", can_interface,
                  "as --over-can, but over this SocketCAN interface (e.g. vcan0: two sockets, the kernel's CAN stack "
-                 "in between); the interface must carry no other traffic");
+                 "in between); the interface must carry no other traffic (with --can-fd: MTU 72)");
+  app.add_flag("--can-fd", can_fd,
+               "with --over-can or --can-interface: the CAN FD PDO layout (one 16-byte TPDO per axis, BRS)");
   CLI11_PARSE(app, argc, argv);
   seed_given = seed_opt->count() > 0;
   if (!scenario_path.empty() && random_throws > 0) {
@@ -197,17 +202,19 @@ int run_sim(int argc, char** argv) {
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<retro::tools::TraceRow> trace;
     const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty());
-    const auto backend = !can_interface.empty() ? retro::tools::ArmBackend::socketcan
-                         : over_can             ? retro::tools::ArmBackend::can
-                                                : retro::tools::ArmBackend::direct;
+    retro::tools::ArmRoute route(!can_interface.empty() ? retro::tools::ArmBackend::socketcan
+                                 : over_can || can_fd   ? retro::tools::ArmBackend::can
+                                                        : retro::tools::ArmBackend::direct);
+    if (!can_interface.empty()) route.can_interface = can_interface;
+    route.can_fd = can_fd;
     ThrowSummary s = retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name,
-                                             want_trace ? &trace : nullptr, backend, can_interface);
+                                             want_trace ? &trace : nullptr, route);
     if (regret || method == retro::control::Method::oracle) {
       const ThrowSummary o = method == retro::control::Method::oracle
                                  ? s
                                  : retro::tools::run_catch(cfg, jobs[i].ball_throw, jobs[i].seed,
                                                            retro::control::Method::oracle, jobs[i].name, nullptr,
-                                                           backend, can_interface);
+                                                           route);
       s.regret = s.cost - o.cost;
       s.control_cost_difference = s.control_cost - o.control_cost;
     }

@@ -521,8 +521,9 @@ namespace {
 // run_catch at horizon T; `s` has the scenario and method names.
 template <int T>
 ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                          control::Method method, std::vector<TraceRow>* trace, ArmBackend backend,
-                          const std::string& can_interface, ThrowSummary s) {
+                          control::Method method, std::vector<TraceRow>* trace, const ArmRoute& route,
+                          ThrowSummary s) {
+  const ArmBackend backend = route.backend;
   World<T> world;
   world.planner = std::make_unique<Planner<T>>(world.arm);
   world.planner->configure(cfg.planner);
@@ -547,16 +548,18 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   if (backend == ArmBackend::socketcan) {
     socket_link = std::make_unique<sim::SocketCanLockstepLink>();
     sim::SocketCanLinkConfig lc{};
-    lc.interface = can_interface.c_str();
+    lc.interface = route.can_interface.c_str();
+    lc.fd = route.can_fd;
     const hal::CanStatus cst = socket_link->open(lc);
     if (cst != hal::CanStatus::ok) {
-      s.status = "invalid_argument: " + can_interface + ": " + hal::to_string(cst);
+      s.status = "invalid_argument: " + route.can_interface + ": " + hal::to_string(cst);
       return s;
     }
   }
   if (backend != ArmBackend::direct) {
-    const sim::CanLockstepConfig cc = sim::panda_can_config(
+    sim::CanLockstepConfig cc = sim::panda_can_config(
         runner->plant(), torque ? hal::ControlMode::torque : hal::ControlMode::position, sc.control_period);
+    cc.master.fd = route.can_fd;
     can = socket_link ? std::make_unique<sim::CanLockstepArm>(*runner, cc, *socket_link)
                       : std::make_unique<sim::CanLockstepArm>(*runner, cc);
     if (can->start() != hal::Status::ok) {
@@ -566,7 +569,6 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   }
   hal::Arm& arm = can ? can->arm() : runner->arm();
 #else
-  (void)can_interface;
   if (backend != ArmBackend::direct) {
     s.status = "invalid_argument: built without the simulated CiA 402 drives (sim_drives)";
     return s;
@@ -588,7 +590,8 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
     const hal::CanopenMaster& m = can->master();
     CanSummary c;
     c.mode = torque ? "cst" : "csp";
-    c.transport = socket_link ? "socketcan:" + can_interface : std::string("memory");
+    c.transport = socket_link ? "socketcan:" + route.can_interface : std::string("memory");
+    c.fd = route.can_fd;
     c.operation_enabled = st.all_operation_enabled;
     c.enabled_at_s = st.enabled_at >= 0 ? hal::to_seconds(st.enabled_at) : -1.0;
     c.cycles = st.cycles;
@@ -642,9 +645,9 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
 template <std::size_t... I>
 ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg, const sim::BallThrow& ball_throw,
                               std::uint64_t seed, control::Method method, std::vector<TraceRow>* trace,
-                              ArmBackend backend, const std::string& can_interface, ThrowSummary s) {
+                              const ArmRoute& route, ThrowSummary s) {
   const bool ran = ((cfg.horizon_steps == kCatchHorizons[I] &&
-                     (s = run_catch_at<kCatchHorizons[I]>(cfg, ball_throw, seed, method, trace, backend, can_interface, s),
+                     (s = run_catch_at<kCatchHorizons[I]>(cfg, ball_throw, seed, method, trace, route, s),
                       true)) ||
                     ...);
   if (!ran)  // parse_catch_config refuses these; a config built in code may still hold one
@@ -657,12 +660,12 @@ ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg,
 
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
-                       ArmBackend backend, const std::string& can_interface) {
+                       const ArmRoute& route) {
   ThrowSummary s;
   s.scenario = scenario_name;
   s.method = control::to_string(method);
   return dispatch_horizon(std::make_index_sequence<std::size(kCatchHorizons)>{}, cfg, ball_throw, seed, method, trace,
-                          backend, can_interface, std::move(s));
+                          route, std::move(s));
 }
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows) {
