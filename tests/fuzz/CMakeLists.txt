@@ -9,7 +9,7 @@
 #    LLVMFuzzerTestOneInput is linked with replay_main.cpp, and the ctest `<target>_corpus` (label fuzz)
 #    replays tests/fuzz/corpus/<target>/, so the seeds and every crash reproducer added there stay
 #    regression tests in the Release and the Sanitize suites.
-set(RETRO_FUZZ_TARGETS fuzz_canopen_codec fuzz_canopen_master fuzz_ball_packet fuzz_scenario fuzz_catch_config)
+set(RETRO_FUZZ_TARGETS fuzz_canopen_codec fuzz_canopen_master fuzz_ball_packet fuzz_candump_line fuzz_scenario fuzz_catch_config)
 
 if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   # ---- standalone libFuzzer build ---------------------------------------------------------------------
@@ -79,6 +79,7 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   target_compile_definitions(fuzz_canopen_master_seed_writer PRIVATE RETRO_FUZZ_SEED_WRITER=1)
   target_compile_options(fuzz_canopen_master_seed_writer PRIVATE -O1)
   retro_fuzz_target(fuzz_ball_packet SOURCES "${RETRO_ROOT}/hal/src/udp_ball_sensor.cpp")
+  retro_fuzz_target(fuzz_candump_line SOURCES "${RETRO_ROOT}/host_tools/src/common/candump_log.cpp")
   # The scenario parser, instrumented once for both YAML targets.
   add_library(fuzz_scenario_parser OBJECT "${RETRO_ROOT}/sim_hal/src/scenario.cpp")
   target_link_libraries(fuzz_scenario_parser PRIVATE fuzz_instrumented)
@@ -113,6 +114,9 @@ endfunction()
 
 retro_fuzz_replay(fuzz_canopen_codec)
 retro_fuzz_replay(fuzz_ball_packet LIBS retro::hal_linux)
+# The candump log-line parser alone (not the whole tool library, which the sanitizer tree does not build).
+retro_fuzz_replay(fuzz_candump_line SOURCES "${PROJECT_SOURCE_DIR}/host_tools/src/common/candump_log.cpp")
+target_include_directories(fuzz_candump_line_replay PRIVATE "${PROJECT_SOURCE_DIR}/host_tools/include")
 if(TARGET sim_drives)
   retro_fuzz_replay(fuzz_canopen_master LIBS retro::sim_drives)
 endif()

@@ -8,7 +8,7 @@ set -euo pipefail
 build=$1 seconds=$2 parallel=${3:-1}
 shift $(( $# < 3 ? $# : 3 ))
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-targets=(fuzz_canopen_codec fuzz_canopen_master fuzz_ball_packet fuzz_scenario fuzz_catch_config)
+targets=(fuzz_canopen_codec fuzz_canopen_master fuzz_ball_packet fuzz_candump_line fuzz_scenario fuzz_catch_config)
 export ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 mkdir -p "$build/artifacts" "$build/logs"

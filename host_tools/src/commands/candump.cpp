@@ -30,6 +30,7 @@
 #include "retro/hal/linux/canopen.hpp"
 #include "retro/hal/linux/cia402.hpp"
 #include "retro/hal/linux/socketcan.hpp"
+#include "retro_tools/candump_log.hpp"
 #include "retro_tools/command.hpp"
 
 namespace {
@@ -314,76 +315,6 @@ void decode(const CanFrame& f, const Mappings& maps, std::string& text, json& j)
   text = t.str();
 }
 
-int hexval(char ch) {
-  if (ch >= '0' && ch <= '9') return ch - '0';
-  if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
-  if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-  return -1;
-}
-
-// Parses "<id>#<data>", "<id>##<flags><data>", "<id>#R[len]" (can-utils lib.c syntax). Returns an
-// error message, or empty on success.
-std::string parse_frame(const std::string& s, CanFrame& f) {
-  f = CanFrame{};
-  const auto hash = s.find('#');
-  if (hash == std::string::npos) return "no '#' in frame '" + s + "'";
-  const std::string id = s.substr(0, hash);
-  if (id.size() != 3 && id.size() != 8) return "identifier '" + id + "' must have 3 or 8 hex digits";
-  std::uint32_t v = 0;
-  for (char ch : id) {
-    const int h = hexval(ch);
-    if (h < 0) return "identifier '" + id + "' is not hexadecimal";
-    v = (v << 4) | static_cast<std::uint32_t>(h);
-  }
-  if (id.size() == 8) {
-    if (v & 0x20000000u) {
-      f.flags = retro::hal::can_flag::error;
-      v &= 0x1FFFFFFFu;
-    } else {
-      f.flags = retro::hal::can_flag::extended;
-      v &= 0x1FFFFFFFu;
-    }
-  } else if (v > 0x7FF) {
-    return "11-bit identifier " + id + " above 0x7FF";
-  }
-  f.id = v;
-  std::size_t pos = hash + 1;
-  std::size_t max = 8;
-  if (pos < s.size() && s[pos] == '#') {  // CAN FD
-    if (pos + 1 >= s.size() || hexval(s[pos + 1]) < 0) return "CAN FD frame without a flags nibble";
-    const int fl = hexval(s[pos + 1]);
-    f.flags = static_cast<std::uint8_t>(f.flags | retro::hal::can_flag::fd | ((fl & 1) ? retro::hal::can_flag::brs : 0) |
-                                        ((fl & 2) ? retro::hal::can_flag::esi : 0));
-    pos += 2;
-    max = 64;
-  } else if (pos < s.size() && (s[pos] == 'R' || s[pos] == 'r')) {
-    f.flags = static_cast<std::uint8_t>(f.flags | retro::hal::can_flag::rtr);
-    if (pos + 1 < s.size()) {
-      const int l = hexval(s[pos + 1]);
-      if (l < 0 || l > 8 || pos + 2 != s.size()) return "bad RTR length in '" + s + "'";
-      f.len = static_cast<std::uint8_t>(l);
-    }
-    return {};
-  }
-  std::size_t n = 0;
-  while (pos < s.size()) {
-    if (s[pos] == '.') {
-      ++pos;
-      continue;
-    }
-    if (pos + 1 >= s.size()) return "odd number of hex digits in data of '" + s + "'";
-    const int hi = hexval(s[pos]), lo = hexval(s[pos + 1]);
-    if (hi < 0 || lo < 0) return "data of '" + s + "' is not hexadecimal";
-    if (n >= max) return "more than " + std::to_string(max) + " data bytes in '" + s + "'";
-    f.data[n++] = static_cast<std::uint8_t>(hi * 16 + lo);
-    pos += 2;
-  }
-  if ((f.flags & retro::hal::can_flag::fd) && !retro::hal::is_valid_fd_length(n))
-    return "CAN FD length " + std::to_string(n) + " is not a valid FD length";
-  f.len = static_cast<std::uint8_t>(n);
-  return {};
-}
-
 bool load_config(const std::string& path, Mappings& m, std::string& err) {
   try {
     const YAML::Node y = YAML::LoadFile(path);
@@ -507,23 +438,16 @@ int run_candump(int argc, char** argv) {
   long lineno = 0, bad = 0;
   while (std::getline(*in, line)) {
     ++lineno;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos) continue;
-    std::istringstream ls(line);
-    std::string stamp, dev, frame, extra;
-    ls >> stamp >> dev >> frame;
-    std::string err;
-    CanFrame f{};
-    if (stamp.size() < 3 || stamp.front() != '(' || stamp.back() != ')') err = "expected '(seconds.micros)' timestamp";
-    else if (dev.empty() || frame.empty()) err = "expected '(time) interface frame'";
-    else err = parse_frame(frame, f);
-    if (err.empty() && (ls >> extra) && extra != "R" && extra != "T") err = "unexpected text after the frame: '" + extra + "'";
+    retro::tools::CandumpLine parsed;
+    bool blank = false;
+    const std::string err = retro::tools::parse_candump_line(line, parsed, blank);
+    if (blank) continue;
     if (!err.empty()) {
       std::cerr << (log == "-" ? "<stdin>" : log) << ':' << lineno << ": " << err << '\n';
       ++bad;
       continue;
     }
-    emit(f, stamp, dev, maps, as_json);
+    emit(parsed.frame, parsed.stamp, parsed.interface, maps, as_json);
   }
   if (bad > 0) {
     std::cerr << "retro candump: " << bad << " bad line" << (bad == 1 ? "" : "s") << '\n';
