@@ -116,4 +116,45 @@ TEST(TimingCallgrind, ControllerTickInstructionCountsStayBelowTheRecordedBound) 
   EXPECT_LE(planning_total, bound(kPlanningTotalMeasured));
 }
 
+// The worst-case profiles (docs/verification.md, "10^6 controller ticks"): the ticks that the 10^6-tick
+// run `retro timing --throws 880 --seed 1` re-measured as its two dearest, probed alone with
+// `--probe --throws 880 --seed 1 --probe-throw I --probe-tick K`. Recorded 2026-12-13 (build/release,
+// GCC 12, valgrind 3.19; two runs identical):
+//   planning  (throw 536: multi-run DDP, stiff; tick 186)                       3,552,410 Ir
+//   planning  (throw 536, tick 198: the dearest of its 34 planning and 15 adjusting ticks, all probed
+//             with --probe-throw 536 --probe-adjustments 50; the replay had picked tick 186)  4,551,673 Ir
+//   catching  (throw 356: multi-run DDP, burst; tick 548, executing -> catching) 4,176,130 Ir
+// Only the planning tick is asserted: it is 9 s under valgrind, the catching tick 135 s (548 ticks of
+// multi-run DDP, twice), too long for every CI run; the catching, executing (88, 326): 3,315,896 Ir and
+// adjusting (229, 404): 3,212,071 Ir figures are measured (docs/verification.md), not asserted.
+struct WorstTick {
+  const char* state;
+  int throw_index, tick;
+  std::uint64_t measured;
+};
+constexpr WorstTick kWorstTicks[] = {{"planning", 536, 198, 4'551'673}};
+
+TEST(TimingCallgrind, WorstCaseProfileTicksStayBelowTheRecordedBound) {
+  for (const WorstTick& w : kWorstTicks) {
+    const std::filesystem::path dir =
+        std::filesystem::path(::testing::TempDir()) / ("retro_timing_callgrind_" + std::string(w.state));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    const std::string cmd = std::string(RETRO_VALGRIND) + " --tool=callgrind --collect-atstart=no --callgrind-out-file=" +
+                            (dir / "cg.out").string() + " " + RETRO_BIN +
+                            " timing --probe --throws 880 --seed 1 --probe-throw " + std::to_string(w.throw_index) +
+                            " --probe-tick " + std::to_string(w.tick) + " > " + (dir / "probe.txt").string() + " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd;
+    const std::vector<Dump> dumps = read_dumps(dir);
+    ASSERT_EQ(dumps.size(), 1u) << cmd;  // exactly the tick asked for, in the state the timing run saw
+    EXPECT_EQ(dumps[0].state, w.state);
+    EXPECT_EQ(dumps[0].tick, w.tick);
+    std::printf("callgrind: worst-case %s tick (throw %d, tick %d): %llu Ir (recorded %llu, bound %llu)\n", w.state,
+                w.throw_index, w.tick, static_cast<unsigned long long>(dumps[0].ir),
+                static_cast<unsigned long long>(w.measured), static_cast<unsigned long long>(bound(w.measured)));
+    EXPECT_LE(dumps[0].ir, bound(w.measured)) << w.state;
+  }
+}
+
 }  // namespace

@@ -42,9 +42,9 @@ void expect_ordered(const nlohmann::json& s, const std::string& name, bool cpu =
   EXPECT_TRUE(std::isfinite(s["mean_ns"].get<double>())) << name;
 }
 
-// 12 worst-case throws: every method (4) meets every profile (shift, burst, stiff).
+// 16 worst-case throws: every method (4) meets every profile (shift, burst, stiff, hard).
 TEST(TimingHarness, WorstInputsCoverEveryStateAndCountsAddUp) {
-  const auto j = run_json("--throws 12 --seed 3 --json");
+  const auto j = run_json("--throws 16 --seed 3 --json");
   ASSERT_EQ(j["mode"], "histogram");
   const auto ticks = j["ticks"].get<std::uint64_t>();
   ASSERT_GT(ticks, 12u * 500u);
@@ -72,7 +72,7 @@ TEST(TimingHarness, WorstInputsCoverEveryStateAndCountsAddUp) {
   EXPECT_EQ(j["all"]["count"].get<std::uint64_t>(), ticks);
   expect_ordered(j["all"], "all");
   std::uint64_t per_throw = 0, steps = 0;
-  ASSERT_EQ(j["throws"].size(), 12u);
+  ASSERT_EQ(j["throws"].size(), 16u);
   for (const auto& t : j["throws"]) {
     per_throw += t["controller_ticks"].get<std::uint64_t>();
     steps += t["steps"].get<std::uint64_t>();

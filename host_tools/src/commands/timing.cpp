@@ -446,7 +446,10 @@ std::int64_t probe_now() noexcept {
   return 0;
 }
 
-int run_probe(const TimingThrow& t, int adjustments) {
+// Probes `t`: every planning tick and the first `adjustments` adjusting ticks, or, when `only_ticks` is not
+// empty, exactly those ticks (rig step indices, as the replay table's "(throw, tick)" prints them) in
+// whatever state they are.
+int run_probe(const TimingThrow& t, int adjustments, const std::vector<std::size_t>& only_ticks) {
   // pass 1 (not collected): which ticks plan and adjust (the run is deterministic)
   struct Seen {
     bool ran;
@@ -463,8 +466,17 @@ int run_probe(const TimingThrow& t, int adjustments) {
   const auto adjusting = static_cast<std::uint8_t>(ControllerState::adjusting);
   int adj = 0;
   std::size_t last_selected = 0;
+  const auto wanted = [&](std::size_t k) {
+    return std::find(only_ticks.begin(), only_ticks.end(), k) != only_ticks.end();
+  };
+  const std::size_t last_wanted = only_ticks.empty() ? 0 : *std::max_element(only_ticks.begin(), only_ticks.end());
   while (rig.step()) {
     seen.push_back({rig.controller_ran(), rig.last().state});
+    if (!only_ticks.empty()) {
+      if (rig.controller_ran() && wanted(seen.size() - 1)) last_selected = seen.size();
+      if (seen.size() > last_wanted) break;
+      continue;
+    }
     if (rig.controller_ran() && rig.last().state == planning) last_selected = seen.size();
     if (rig.controller_ran() && rig.last().state == adjusting) {
       last_selected = seen.size();
@@ -477,7 +489,8 @@ int run_probe(const TimingThrow& t, int adjustments) {
   std::printf("callgrind probe: %s, %s, seed %llu (valgrind: %s)\n", retro::control::to_string(t.method),
               t.profile.c_str(), static_cast<unsigned long long>(t.seed), RETRO_HAVE_CALLGRIND ? "client requests" : "absent");
   for (std::size_t k = 0; k < last_selected; ++k) {
-    const bool select = seen[k].ran && (seen[k].state == planning || seen[k].state == adjusting);
+    const bool select = seen[k].ran && (only_ticks.empty() ? (seen[k].state == planning || seen[k].state == adjusting)
+                                                           : wanted(k));
     g_armed = select;
     if (!rig.step()) break;
     g_armed = false;
@@ -575,6 +588,8 @@ int run_timing(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool json = false, rt = false, equivalence = false, probe = false;
   int probe_adjustments = 8;
+  int probe_throw = -1;
+  std::vector<std::size_t> probe_ticks;
   int replay_top = 10, replays = 3;
   RtArgs ra;
   app.add_option("--config", config_path, "YAML config (defaults built in, as retro sim)")->check(CLI::ExistingFile);
@@ -599,6 +614,11 @@ int run_timing(int argc, char** argv) {
   app.add_flag("--probe", probe, "callgrind probe: the default throw, each planning and adjusting tick dumped alone");
   app.add_option("--probe-adjustments", probe_adjustments, "--probe: stop after this many adjusting ticks")
       ->check(CLI::Range(1, 1000));
+  app.add_option("--probe-throw", probe_throw,
+                 "--probe: throw I of the --inputs/--seed/--method list instead of the default throw (e.g. a worst "
+                 "tick's throw from the replay table)")
+      ->check(CLI::Range(0, 999999));
+  app.add_option("--probe-tick", probe_ticks, "--probe: dump exactly these ticks (the replay table's tick index)");
   CLI11_PARSE(app, argc, argv);
 
   retro::tools::CatchConfig cfg = retro::tools::default_catch_config();
@@ -619,12 +639,17 @@ int run_timing(int argc, char** argv) {
   }
   if (probe) {
     TimingThrow t;
-    t.profile = "default throw";
-    t.cfg = cfg;
-    t.ball_throw = cfg.default_throw;
-    t.seed = cfg.seed;
-    t.method = only ? *only : cfg.controller.method;
-    return run_probe(t, probe_adjustments);
+    if (probe_throw >= 0) {
+      // the same list the timing run made: throw i depends only on the seed, the inputs and i
+      t = retro::tools::make_timing_throws(cfg, inputs == "worst", probe_throw + 1, seed, only).back();
+    } else {
+      t.profile = "default throw";
+      t.cfg = cfg;
+      t.ball_throw = cfg.default_throw;
+      t.seed = cfg.seed;
+      t.method = only ? *only : cfg.controller.method;
+    }
+    return run_probe(t, probe_adjustments, probe_ticks);
   }
   const bool worst = inputs == "worst";
   const std::vector<TimingThrow> list = retro::tools::make_timing_throws(cfg, worst, throws, seed, only);

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <iterator>
 
 #include "retro/hal/controller_task.hpp"
 #include "retro/model/panda.hpp"
@@ -76,7 +77,11 @@ std::vector<TimingThrow> make_timing_throws(const CatchConfig& base, bool worst,
   const std::vector<Method> worst_methods = {Method::multi_run_ddp, Method::warm_start_mpc, Method::retro_paper,
                                              Method::retro_sensitivity};
   const std::vector<Method>& methods = worst ? worst_methods : nominal_methods;
-  static const char* const kProfiles[] = {"shift", "burst", "stiff"};
+  // shift, burst and stiff set lambda = 0 (every frame reacts); hard keeps the config's lambda and its
+  // triggers, with only the hard throws: the worst ticks of nominal runs come from the real trigger logic
+  // (a multi-run re-plan swap was the dearest tick measured), which lambda = 0 bypasses.
+  static const char* const kProfiles[] = {"shift", "burst", "stiff", "hard"};
+  constexpr std::size_t kProfileCount = std::size(kProfiles);
   for (int i = 0; i < throws; ++i) {
     TimingThrow t;
     t.cfg = base;
@@ -88,10 +93,10 @@ std::vector<TimingThrow> make_timing_throws(const CatchConfig& base, bool worst,
       t.profile = "nominal";
     } else {
       // every method meets every profile: the profile advances once per round of methods
-      const std::size_t p = (static_cast<std::size_t>(i) / (only ? 1 : methods.size())) % 3;
+      const std::size_t p = (static_cast<std::size_t>(i) / (only ? 1 : methods.size())) % kProfileCount;
       t.profile = kProfiles[p];
       auto& c = t.cfg;
-      c.controller.kl_threshold = 0.0;
+      if (p < 3) c.controller.kl_threshold = 0.0;
       if (p == 0) {
         c.sim.camera.noise_std_m = 0.01;
         c.sim.camera.outlier_probability = 0.05;
@@ -99,7 +104,7 @@ std::vector<TimingThrow> make_timing_throws(const CatchConfig& base, bool worst,
         c.sim.camera.dropout_probability = 0.05;
       } else if (p == 1) {
         c.sim.camera.rate_hz = 8000.0;
-      } else {
+      } else if (p == 2) {
         c.planner.weights.position *= 100.0;
         c.planner.weights.acceleration *= 0.01;
         c.planner.weights.joint_box *= 100.0;
