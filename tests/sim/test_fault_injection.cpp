@@ -195,22 +195,20 @@ TEST_F(FaultCampaign, NoFaultCatches) {
 }
 
 // Determinism: the reference run (the default throw, seed 1, no fault) twice in one process gives the same
-// command stream bit for bit, and its hash is pinned per build flavour. The pin catches any numeric change
-// anywhere in the pipeline (model, DDP, belief, adjustment, controller, plant): when a change is meant,
-// re-pin with the value this test prints. Why two pins: GCC 12's -O2 SLP vectorizer with -mfma changes
-// the last bits of a DDP solve (docs/conventions.md), and the sanitizer build (-O1, and ASan suppresses
-// that vectorization even at -O2) computes the same as -O2 -fno-tree-slp-vectorize. The Sanitize pin is
-// the same value under GCC 12 and clang 14 (CI builds that tree with clang; measured 2026-12-13). Other
-// build types (Debug, RelWithDebInfo) are not pinned.
+// command stream bit for bit, and its hash is pinned: ONE value for the Release build (GCC -O2) and the
+// sanitizer build (clang or GCC, -O1 + ASan/UBSan). The pin catches any numeric change anywhere in the
+// pipeline (model, DDP, belief, adjustment, controller, plant): when a change is meant, re-pin with the
+// value this test prints, and check the other build flavour gives it too. Until 2026-12-13 there were two
+// pins: one SLP vectorization in the plant's ABA (sim_hal/src/arm_dynamics.cpp) changed the Release bits;
+// that file is now compiled without SLP (sim_hal/CMakeLists.txt, docs/conventions.md), and the two
+// flavours agree. Other build types (Debug, RelWithDebInfo) are not pinned.
 TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
   const Outcome a = campaign_->run(FaultWindow{});
   const Outcome b = campaign_->run(FaultWindow{});
   EXPECT_EQ(a.command_hash, b.command_hash);
   std::printf("[determinism] reference run command hash 0x%016llx\n", static_cast<unsigned long long>(a.command_hash));
-#if defined(RETRO_PINNED_BUILD_RELEASE)
-  EXPECT_EQ(a.command_hash, 0xcdcc0674760c9114ull) << "Release pin";
-#elif defined(RETRO_PINNED_BUILD_SANITIZE)
-  EXPECT_EQ(a.command_hash, 0x92c1c34239195d29ull) << "Sanitize pin";
+#if defined(RETRO_PINNED_BUILD_RELEASE) || defined(RETRO_PINNED_BUILD_SANITIZE)
+  EXPECT_EQ(a.command_hash, 0x92c1c34239195d29ull) << "the pin of both the Release and the sanitizer build";
 #else
   GTEST_SKIP() << "no pinned hash for this build type";
 #endif
