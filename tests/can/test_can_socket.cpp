@@ -22,6 +22,7 @@
 #include "can_test_rig.hpp"
 #include "retro/hal/linux/bus_load.hpp"
 #include "retro/hal/linux/socketcan.hpp"
+#include "retro/sim/drives/socketcan_lockstep_link.hpp"
 
 using namespace retro;
 namespace ds = hal::cia402;
@@ -384,4 +385,57 @@ TEST(SocketCan, HeartbeatLossTrips) {
   ASSERT_LE(n, 100);
   EXPECT_EQ(r.master.trip_reason(), hal::TripReason::heartbeat_lost);
   EXPECT_LE(r.run_until([&] { return r.master.safe_state_reached(); }, 60), 60);
+}
+
+// The lockstep link (sim_hal/drives/socketcan_lockstep_link.hpp, the bus of `retro sim --can-interface`)
+// when frames are lost: the master end sends far more frames than the drive socket's receive queue holds
+// (~200 KB), so the kernel drops the rest. The drive end must not hang waiting for them: it reads what
+// arrived, waits once (the configured 50 ms), counts a timeout and returns; the kernel's drop count
+// (SO_RXQ_OVFL, delivered with the next frame that gets through) appears in dropped(), and every frame
+// sent is either received or counted as dropped.
+TEST(SocketCan, LockstepLinkReportsKernelDropsAndNeverHangs) {
+  REQUIRE_VCAN();
+  sim::SocketCanLockstepLink link;
+  sim::SocketCanLinkConfig lc{};
+  lc.interface = kIf;
+  lc.wait_timeout = 50'000'000;
+  ASSERT_EQ(link.open(lc), hal::CanStatus::ok);
+  constexpr std::size_t kSent = 3000;
+  std::vector<hal::CanFrame> frames(kSent);
+  for (std::size_t i = 0; i < kSent; ++i) {
+    frames[i].id = 0x181;
+    frames[i].len = 8;
+    frames[i].data[0] = static_cast<std::uint8_t>(i);
+  }
+  std::size_t sent = 0;
+  for (int tries = 0; sent < kSent && tries < 1000; ++tries) {
+    std::size_t n = 0;
+    const hal::CanStatus st = link.master_end().send(frames.data() + sent, kSent - sent, n);
+    sent += n;
+    ASSERT_TRUE(st == hal::CanStatus::ok || st == hal::CanStatus::would_block) << to_string(st);
+  }
+  ASSERT_EQ(sent, kSent);
+  std::vector<hal::CanFrame> in(256);
+  std::size_t received = 0;
+  auto drain = [&] {
+    for (;;) {
+      std::size_t n = 0;
+      ASSERT_EQ(link.drive_end().receive(in.data(), in.size(), n), hal::CanStatus::ok);
+      received += n;
+      if (n < in.size()) return;  // the receive ended: everything in, or a timed-out wait
+    }
+  };
+  drain();
+  EXPECT_LT(received, kSent) << "the receive queue held every frame: raise kSent";
+  EXPECT_EQ(link.timeouts(), 1u);
+  // One more frame after the overflow carries the kernel's drop counter.
+  std::size_t n = 0;
+  ASSERT_EQ(link.master_end().send(frames.data(), 1, n), hal::CanStatus::ok);
+  drain();
+  std::printf("[ info ] lockstep link: %zu frames sent, %zu received, %llu dropped by the kernel, %llu timed-out "
+              "waits\n", kSent + 1, received, static_cast<unsigned long long>(link.dropped()),
+              static_cast<unsigned long long>(link.timeouts()));
+  EXPECT_EQ(received + link.dropped(), kSent + 1);
+  EXPECT_EQ(link.timeouts(), 2u);  // still waiting for the dropped ones: bounded again
+  EXPECT_EQ(link.tally().frames, kSent + 1);
 }
