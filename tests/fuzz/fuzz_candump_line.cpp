@@ -7,6 +7,7 @@
 //     an 11-bit id <= 0x7FF unless extended/error (29 bits), no RTR on FD;
 //   * it round-trips: format_candump_frame(f) parses again to the same id, flags, length and data;
 //   * a line that parses has a "(...)" stamp and a non-empty interface.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -53,7 +54,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // The frame parser alone, on words of the line (frames without the stamp and interface around them).
     std::size_t w = 0;
     while (w < line.size()) {
-      const std::size_t e = line.find(' ', w) == std::string::npos ? line.size() : line.find(' ', w);
+      const std::size_t e = std::min(line.find(' ', w), line.size());
       if (++field % 3 == 0) {
         CanFrame f{};
         if (retro::tools::parse_candump_frame(line.substr(w, e - w), f).empty()) check_frame(f);

@@ -80,15 +80,25 @@ std::vector<Dump> read_dumps(const std::filesystem::path& dir) {
   return out;
 }
 
-TEST(TimingCallgrind, ControllerTickInstructionCountsStayBelowTheRecordedBound) {
-  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "retro_timing_callgrind";
+// Runs `retro timing --probe <probe_args>` under callgrind into a fresh directory `name` and returns the
+// command line (for failure messages); `ok` says whether it exited with status 0.
+std::string run_probe(const std::string& name, const std::string& probe_args, std::filesystem::path& dir, bool& ok) {
+  dir = std::filesystem::path(::testing::TempDir()) / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
-  const std::string cmd = std::string(RETRO_VALGRIND) +
-                          " --tool=callgrind --collect-atstart=no --callgrind-out-file=" + (dir / "cg.out").string() +
-                          " " + RETRO_BIN + " timing --probe > " + (dir / "probe.txt").string() + " 2>&1";
+  const std::string cmd = std::string(RETRO_VALGRIND) + " --tool=callgrind --collect-atstart=no --callgrind-out-file=" +
+                          (dir / "cg.out").string() + " " + RETRO_BIN + " timing --probe" + probe_args + " > " +
+                          (dir / "probe.txt").string() + " 2>&1";
   const int rc = std::system(cmd.c_str());
-  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd;
+  ok = WIFEXITED(rc) && WEXITSTATUS(rc) == 0;
+  return cmd;
+}
+
+TEST(TimingCallgrind, ControllerTickInstructionCountsStayBelowTheRecordedBound) {
+  std::filesystem::path dir;
+  bool ok = false;
+  const std::string cmd = run_probe("retro_timing_callgrind", "", dir, ok);
+  ASSERT_TRUE(ok) << cmd;
   const std::vector<Dump> dumps = read_dumps(dir);
   std::uint64_t planning_max = 0, adjusting_max = 0, planning_total = 0;
   int planning = 0, adjusting = 0;
@@ -136,16 +146,13 @@ constexpr WorstTick kWorstTicks[] = {{"planning", 536, 198, 4'551'673}};
 
 TEST(TimingCallgrind, WorstCaseProfileTicksStayBelowTheRecordedBound) {
   for (const WorstTick& w : kWorstTicks) {
-    const std::filesystem::path dir =
-        std::filesystem::path(::testing::TempDir()) / ("retro_timing_callgrind_" + std::string(w.state));
-    std::filesystem::remove_all(dir);
-    std::filesystem::create_directories(dir);
-    const std::string cmd = std::string(RETRO_VALGRIND) + " --tool=callgrind --collect-atstart=no --callgrind-out-file=" +
-                            (dir / "cg.out").string() + " " + RETRO_BIN +
-                            " timing --probe --throws 880 --seed 1 --probe-throw " + std::to_string(w.throw_index) +
-                            " --probe-tick " + std::to_string(w.tick) + " > " + (dir / "probe.txt").string() + " 2>&1";
-    const int rc = std::system(cmd.c_str());
-    ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd;
+    std::filesystem::path dir;
+    bool ok = false;
+    const std::string cmd = run_probe("retro_timing_callgrind_" + std::string(w.state),
+                                      " --throws 880 --seed 1 --probe-throw " + std::to_string(w.throw_index) +
+                                          " --probe-tick " + std::to_string(w.tick),
+                                      dir, ok);
+    ASSERT_TRUE(ok) << cmd;
     const std::vector<Dump> dumps = read_dumps(dir);
     ASSERT_EQ(dumps.size(), 1u) << cmd;  // exactly the tick asked for, in the state the timing run saw
     EXPECT_EQ(dumps[0].state, w.state);
