@@ -71,11 +71,7 @@ class MemoryCanBus {
     for (auto& e : endpoints_) e.push(f);
   }
   [[nodiscard]] std::uint64_t frames() const noexcept { return tally_.frames; }
-  [[nodiscard]] std::uint64_t payload_bytes() const noexcept { return tally_.payload_bytes; }
-  // Seconds on the wire of every frame sent so far (hal::WireTally::seconds).
-  [[nodiscard]] double wire_seconds(double nominal_rate, double data_rate, bool worst_case) const noexcept {
-    return tally_.seconds(nominal_rate, data_rate, worst_case);
-  }
+  // Everything sent so far: frames, payload bytes, wire bits (hal::WireTally::seconds for bus load).
   [[nodiscard]] const hal::WireTally& tally() const noexcept { return tally_; }
 
  private:
