@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <array>
 #include <limits>
 #include <memory>
 #include <random>
@@ -384,6 +385,44 @@ void check_gemm(std::mt19937& g, double tol) {
   C = C0;
   kernels::gemm_acc(X, Y, C);  // C0 aliasing C
   EXPECT_LT(double((C - ref_add).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << "x" << N << " in place";
+  // gemv on the first column of Y, from y0 and from zero.
+  const Vec<S, KD> v = Y.col(0);
+  const Vec<S, M> y0 = C0.col(0);
+  Vec<S, M> y;
+  kernels::gemv(X, v, &y0, y);
+  EXPECT_LT(double((y - ref_add.col(0)).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << " gemv";
+  kernels::gemv(X, v, nullptr, y);
+  EXPECT_LT(double((y - ref_set.col(0)).cwiseAbs().maxCoeff()), tol) << M << "x" << KD << " gemv from zero";
+  // transpose: exact.
+  Mat<S, KD, M> Xt;
+  kernels::transpose(X, Xt);
+  EXPECT_EQ(Xt, X.transpose().eval()) << M << "x" << KD << " transpose";
+}
+
+// gemm_lower: the lower triangle of C0 + X Y + X2 Y2 against Eigen; mirror_lower makes it bit-symmetric.
+template <typename S, int M, int KD, int KD2>
+void check_gemm_lower(std::mt19937& g, double tol) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  auto fill = [&](auto& m) {
+    for (int j = 0; j < m.cols(); ++j)
+      for (int i = 0; i < m.rows(); ++i) m(i, j) = S(n(g));
+  };
+  Mat<S, M, KD> X;
+  Mat<S, KD, M> Y;
+  Mat<S, M, KD2> X2;
+  Mat<S, KD2, M> Y2;
+  Mat<S, M, M> C0, C;
+  fill(X), fill(Y), fill(X2), fill(Y2), fill(C0);
+  const Mat<double, M, M> ref = C0.template cast<double>() + X.template cast<double>() * Y.template cast<double>() +
+                                X2.template cast<double>() * Y2.template cast<double>();
+  kernels::gemm_lower(X, Y, X2, Y2, C0, C);
+  for (int j = 0; j < M; ++j)
+    for (int i = j; i < M; ++i) EXPECT_LT(std::abs(double(C(i, j)) - ref(i, j)), tol) << M << ": (" << i << "," << j << ")";
+  Mat<S, M, M> V;
+  kernels::mirror_lower(C, V);
+  EXPECT_EQ(V, V.transpose().eval());
+  for (int j = 0; j < M; ++j)
+    for (int i = j; i < M; ++i) EXPECT_EQ(V(i, j), C(i, j));
 }
 
 TEST(DdpKernels, GemmMatchesEigenAtEverySize) {
@@ -404,48 +443,91 @@ TEST(DdpKernels, GemmMatchesEigenAtEverySize) {
   check_gemm<float, 14, 14, 14>(g, 1e-4f);
   check_gemm<float, 7, 14, 7>(g, 1e-4f);
   check_gemm<float, 9, 3, 17>(g, 1e-4f);
+  check_gemm_lower<double, 14, 14, 7>(g, 1e-12);
+  check_gemm_lower<double, 7, 14, 7>(g, 1e-12);
+  check_gemm_lower<double, 20, 20, 7>(g, 1e-12);
+  check_gemm_lower<double, 13, 13, 7>(g, 1e-12);
+  check_gemm_lower<double, 3, 4, 2>(g, 1e-12);
+  check_gemm_lower<float, 14, 14, 7>(g, 1e-4);
 }
 
-TEST(DdpKernels, CholeskyInverseAndSolves) {
+// LDL' and the gains' solve (K' = -B H^-1, k = -H^-1 b) against Eigen's LLT, at the solver's sizes
+// (B with 14 rows: packets with the overlapping last one) and without packets (3 rows).
+template <int M>
+void check_solve(const Mat<double, 7, 7>& H, std::mt19937& g) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Mat<double, M, 7> B;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < M; ++i) B(i, j) = n(g);
+  Vec<double, 7> b;
+  for (int i = 0; i < 7; ++i) b(i) = n(g);
+  Mat<double, 7, 7> F = H;
+  Vec<double, 7> neg_inv_d;
+  ASSERT_TRUE((kernels::ldlt_in_place<double, 7>(F, neg_inv_d)));
+  Mat<double, M, 7> X;
+  Vec<double, 7> x;
+  kernels::negated_spd_solve_right<double, M, 7>(F, neg_inv_d, B, X, &b, &x);
+  const Eigen::LLT<Mat<double, 7, 7>> llt(H);
+  const Mat<double, M, 7> X_ref = -llt.solve(B.transpose()).transpose();
+  const Vec<double, 7> x_ref = -llt.solve(b);
+  EXPECT_LT((X - X_ref).cwiseAbs().maxCoeff(), 1e-12 * X_ref.cwiseAbs().maxCoeff()) << M;
+  EXPECT_LT((x - x_ref).cwiseAbs().maxCoeff(), 1e-12 * x_ref.cwiseAbs().maxCoeff()) << M;
+  // The factor itself: H = L D L' with L unit lower (stored negated) and D = -1 / neg_inv_d.
+  Mat<double, 7, 7> L = Mat<double, 7, 7>::Identity();
+  for (int j = 0; j < 7; ++j)
+    for (int i = j + 1; i < 7; ++i) L(i, j) = -F(i, j);
+  const Vec<double, 7> D = (-neg_inv_d.array().inverse()).matrix();
+  EXPECT_LT((L * D.asDiagonal() * L.transpose() - H).cwiseAbs().maxCoeff(), 1e-12 * H.cwiseAbs().maxCoeff());
+  // Without the vector: the same X, bit for bit.
+  Mat<double, M, 7> X2;
+  kernels::negated_spd_solve_right<double, M, 7>(F, neg_inv_d, B, X2);
+  EXPECT_EQ(X2, X);
+}
+
+TEST(DdpKernels, LdltAndTheGainsSolve) {
   std::mt19937 g(12);
   std::normal_distribution<double> n(0.0, 1.0);
   Mat<double, 7, 7> M;
   for (int j = 0; j < 7; ++j)
     for (int i = 0; i < 7; ++i) M(i, j) = n(g);
   const Mat<double, 7, 7> H = M * M.transpose() + Mat<double, 7, 7>::Identity();
-  Vec<double, 7> gv;
-  for (int i = 0; i < 7; ++i) gv(i) = n(g);
-  Mat<double, 7, 7> L = H;
-  ASSERT_TRUE((kernels::cholesky_in_place<double, 7>(L)));
-  const Mat<double, 7, 7> Ll = L.triangularView<Eigen::Lower>();
-  EXPECT_LT((Ll * Ll.transpose() - H).cwiseAbs().maxCoeff(), 1e-12);
-  Mat<double, 7, 7> Linv;
-  kernels::lower_triangular_inverse<double, 7>(L, Linv);
-  EXPECT_LT((Linv * Ll - Mat<double, 7, 7>::Identity()).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_EQ(Linv.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().cwiseAbs().maxCoeff(), 0.0);
-  Mat<double, 7, 7> NegLinvT, NegHinv;
-  kernels::negated_inverse_from_factor<double, 7>(L, Linv, NegLinvT, NegHinv);
-  EXPECT_LT((NegHinv * H + Mat<double, 7, 7>::Identity()).cwiseAbs().maxCoeff(), 1e-11);
-  EXPECT_EQ((NegHinv - NegHinv.transpose()).cwiseAbs().maxCoeff(), 0.0);  // symmetric bit for bit
-  // A masked factor (rows/columns 1 and 4 clamped): the inverse is -I there, exactly.
+  check_solve<14>(H, g);
+  check_solve<20>(H, g);
+  check_solve<3>(H, g);
+  // A masked factor (rows/columns 1 and 4 clamped) with those columns of B zero: exactly zero columns.
   BoxQpResult<double, 7> qp;
   ASSERT_TRUE((retro::ddp::detail::masked_factorise<double, 7>(H, (1u << 1) | (1u << 4), qp)));
-  kernels::negated_inverse_from_factor<double, 7>(qp.factor.matrixLLT(), Linv, NegLinvT, NegHinv);
+  Mat<double, 7, 7> F;
+  Vec<double, 7> neg_inv_d;
+  kernels::ldlt_from_cholesky<double, 7>(qp.factor.matrixLLT(), F, neg_inv_d);
+  Mat<double, 14, 7> Z;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 14; ++i) Z(i, j) = (j == 1 || j == 4) ? 0.0 : n(g);
+  Mat<double, 14, 7> Kt;
+  kernels::negated_spd_solve_right<double, 14, 7>(F, neg_inv_d, Z, Kt);
   for (const int r : {1, 4})
-    for (int j = 0; j < 7; ++j) {
-      EXPECT_EQ(NegHinv(r, j), r == j ? -1.0 : 0.0);
-      EXPECT_EQ(NegHinv(j, r), r == j ? -1.0 : 0.0);
-    }
-  // Not positive definite, NaN in the lower triangle: rejected.
+    for (int i = 0; i < 14; ++i) EXPECT_EQ(Kt(i, r), 0.0);
+  // On the free set it is -Z_f H_ff^-1.
+  const std::array<int, 5> free_set{0, 2, 3, 5, 6};
+  Mat<double, 5, 5> Hff;
+  Mat<double, 14, 5> Zf, Ktf;
+  for (int a = 0; a < 5; ++a) {
+    Zf.col(a) = Z.col(free_set[static_cast<std::size_t>(a)]);
+    Ktf.col(a) = Kt.col(free_set[static_cast<std::size_t>(a)]);
+    for (int c = 0; c < 5; ++c) Hff(a, c) = H(free_set[static_cast<std::size_t>(a)], free_set[static_cast<std::size_t>(c)]);
+  }
+  const Mat<double, 14, 5> Ktf_ref = -Hff.llt().solve(Zf.transpose()).transpose();
+  EXPECT_LT((Ktf - Ktf_ref).cwiseAbs().maxCoeff(), 1e-12 * Ktf_ref.cwiseAbs().maxCoeff());
+  // Not positive definite, NaN or infinity in the lower triangle: rejected.
   Mat<double, 7, 7> bad = H;
   bad(3, 3) = -1.0;
-  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+  EXPECT_FALSE((kernels::ldlt_in_place<double, 7>(bad, neg_inv_d)));
   bad = H;
   bad(5, 2) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+  EXPECT_FALSE((kernels::ldlt_in_place<double, 7>(bad, neg_inv_d)));
   bad = H;
   bad(6, 0) = std::numeric_limits<double>::infinity();
-  EXPECT_FALSE((kernels::cholesky_in_place<double, 7>(bad)));
+  EXPECT_FALSE((kernels::ldlt_in_place<double, 7>(bad, neg_inv_d)));
 }
 
 // At the solver's own sizes (nx 14, nu 7: the packet kernels with the overlapping last packet), one

@@ -116,22 +116,24 @@ inline void compute_derivatives(const P& problem, Workspace<P, T>& work, Solutio
 // partially written) when Q_uu + reg I, or the box QP's free Hessian, is not positive definite or a
 // non-finite term appears; the caller then increases the regularisation.
 //
-// Per stage (V = V_xx[t+1], symmetric: l_xx[T] is the problem's, every other V_xx is symmetrised):
-//   VA = V f_x, VB = V f_u                       (the only products with V, each computed once)
-//   Q_xx = l_xx + (VA)' f_x,  Q_xu = l_ux' + (VA)' f_u,  Q_uu = l_uu + (VB)' f_u
-//   (Q_xu = Q_ux' is kept transposed so that every product below is a column-major "X * Y" kernel
-//   with 14-row columns; kernels.hpp.)
-//   H = Q_uu + mu I = L L' (in-place Cholesky; a failed pivot also rejects non-finite entries).
-//   Box: when the unconstrained step k = -H^-1 Q_u lies inside [u_lower - u_bar, u_upper - u_bar] it
-//   is the box QP's minimiser (H positive definite, convex QP) and nothing is clamped, so the box QP is
-//   skipped and the step is bit-identical to the unbounded path; otherwise the projected-Newton box QP
-//   (warm-started from the previous k) gives k, the clamped set and the masked factor.
-//   -H^-1 = -L^-T L^-1 from the triangular inverse; k = -H^-1 Q_u, K' = -Z H_ff^-1 with Z = Q_xu,
-//   clamped columns zeroed (for the box QP's masked factor the inverse is masked too, so the clamped
-//   columns of K' come out exactly zero).
+// Per stage (V = V_xx[t+1], symmetric: l_xx[T] is the problem's, every other V_xx is mirrored from its
+// lower triangle, so bit-symmetric; every product is a column-major "X * Y" kernel, kernels.hpp):
+//   f_x', f_u' (transposes), Q_x = l_x + f_x' V_x, Q_u = l_u + f_u' V_x
+//   AtV = f_x' V, VB = V f_u               (the only products with V, each computed once)
+//   Q_xu = l_ux' + AtV f_u,  Q_uu = l_uu + f_u' VB  (Q_xu = Q_ux' is kept transposed so that the gains'
+//   solve runs down its 14-row columns)
+//   H = Q_uu + mu I = L D L' (in place; a failed pivot also rejects non-finite entries).
+//   k = -H^-1 Q_u and K' = -Q_xu H^-1 in one pair of triangular sweeps.
+//   Box: when the unconstrained step k lies inside [u_lower - u_bar, u_upper - u_bar] it is the box
+//   QP's minimiser (H positive definite, convex QP) and nothing is clamped, so the box QP is skipped and
+//   the step is bit-identical to the unbounded path; otherwise the projected-Newton box QP (warm-started
+//   from the previous k) gives k, the clamped set and the masked factor, and K' = -Z H_ff^-1 is solved
+//   again with Z = Q_xu, clamped columns zeroed (the masked factor is the identity there, so the
+//   clamped columns of K' come out exactly zero).
 //   V_x = Q_x + K'(Q_uu k + Q_u) + Q_xu k
-//   V_xx = sym(Q_xx + (K' Q_uu + 2 Q_xu) K) = sym(Q_xx) + K'Q_uu K + K'Q_ux + Q_ux'K  (unregularised
-//   Q_uu, exact for clamped gains too; one 14 x 7 x 14 product instead of three).
+//   V_xx = Q_xx + (K' Q_uu + 2 Q_xu) K = Q_xx + K'Q_uu K + K'Q_ux + Q_ux'K  (unregularised Q_uu, exact for
+//   clamped gains too), lower triangle only, with Q_xx = l_xx + AtV f_x accumulated in the same pass
+//   (never stored), then mirrored.
 template <Problem P, int T>
 inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& settings, Workspace<P, T>& w,
                           Solution<P, T>& sol) noexcept {
@@ -148,26 +150,25 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     const auto& fu = sol.f_u[i];
     const auto& Vx1 = sol.V_x[i + 1];
     const auto& Vxx1 = sol.V_xx[i + 1];
-    kernels::gemm(Vxx1, fx, nullptr, w.VA);
+    // Q's expansion. f_x' and f_u' first (two transposes), so that f_x' V and f_u' V are plain products
+    // and Q_x, Q_u plain matrix-vector products (V is symmetric bit for bit: mirror_lower below).
+    kernels::transpose(fx, w.fxT);
+    kernels::transpose(fu, w.fuT);
+    kernels::gemv(w.fxT, Vx1, &w.l_x[i], w.Q_x);
+    kernels::gemv(w.fuT, Vx1, &w.l_u[i], w.Q_u);
+    kernels::gemm(w.fxT, Vxx1, nullptr, w.AtV);
     kernels::gemm(Vxx1, fu, nullptr, w.VB);
-    w.AtV = w.VA.transpose();
-    w.BtV = w.VB.transpose();
-    w.Q_x = w.l_x[i];
-    w.Q_x.noalias() += fx.transpose() * Vx1;
-    w.Q_u = w.l_u[i];
-    w.Q_u.noalias() += fu.transpose() * Vx1;
-    kernels::gemm(w.AtV, fx, &w.l_xx[i], w.Q_xx);
-    w.Q_xu = w.l_ux[i].transpose();
+    kernels::transpose(w.l_ux[i], w.Q_xu);
     kernels::gemm_acc(w.AtV, fu, w.Q_xu);
     auto& Quu = sol.Q_uu[i];
-    kernels::gemm(w.BtV, fu, &w.l_uu[i], Quu);
+    kernels::gemm(w.fuT, w.VB, &w.l_uu[i], Quu);
     if constexpr (HasDynamicsHessian<P>) {
       if (settings.mode == SolverMode::full_ddp) {
         w.H_xx.setZero();
         w.H_ux.setZero();
         w.H_uu.setZero();
         problem.dynamics_hessian(w.data, sol.x_bar[i], sol.u_bar[i], t, Vx1, w.H_xx, w.H_ux, w.H_uu);
-        w.Q_xx += w.H_xx;
+        w.H_xx += w.l_xx[i];  // Q_xx's constant part with the second-order term
         w.Q_xu += w.H_ux.transpose();
         Quu += w.H_uu;
       }
@@ -179,17 +180,16 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     w.L.diagonal().array() += w.regularisation;
     auto& k = sol.k[i];
     auto& K = sol.K[i];
-    bool factorised = kernels::cholesky_in_place<S, NU>(w.L);
-    if (factorised) kernels::negated_inverse_from_factor<S, NU>(w.L, w.Linv, w.NegLinvT, w.NegHinv);
+    bool factorised = kernels::ldlt_in_place<S, NU>(w.L, w.neg_inv_d);
+    // The unconstrained step and gains in one solve (K' = -Q_xu H^-1, k = -H^-1 Q_u); with a box, the
+    // step is kept when it is inside, else the box QP gives k and the free set, and the gains are
+    // solved again with its masked factor.
+    if (factorised) kernels::negated_spd_solve_right<S, P::NX, NU>(w.L, w.neg_inv_d, w.Q_xu, w.Kt, &w.Q_u, &w.k_free);
     std::uint32_t clamped = 0u;
     if (w.bounded) {
       const Vec<S, NU> lo = w.u_lower[i] - sol.u_bar[i];
       const Vec<S, NU> hi = w.u_upper[i] - sol.u_bar[i];
-      bool inside = false;
-      if (factorised) {
-        w.k_free.noalias() = w.NegHinv * w.Q_u;
-        inside = (w.k_free.array() >= lo.array()).all() && (w.k_free.array() <= hi.array()).all();
-      }
+      const bool inside = factorised && (w.k_free.array() >= lo.array()).all() && (w.k_free.array() <= hi.array()).all();
       if (inside) {
         k = w.k_free;
       } else {
@@ -199,40 +199,38 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
         if (w.qp.status == BoxQpStatus::not_positive_definite) return false;
         k = w.qp.x;
         clamped = w.qp.clamped;
-        kernels::negated_inverse_from_factor<S, NU>(w.qp.factor.matrixLLT(), w.Linv, w.NegLinvT, w.NegHinv);
+        kernels::ldlt_from_cholesky<S, NU>(w.qp.factor.matrixLLT(), w.L, w.neg_inv_d);
+        // K' = -Z H_ff^-1 with Z = Q_xu, its clamped columns zeroed: the clamped columns of K' are
+        // exactly zero (the masked factor is the identity there).
+        w.Z = w.Q_xu;
+        for (int r = 0; r < NU; ++r)
+          if ((clamped >> r) & 1u) w.Z.col(r).setZero();
+        kernels::negated_spd_solve_right<S, P::NX, NU>(w.L, w.neg_inv_d, w.Z, w.Kt);
         factorised = true;
       }
     } else {
       if (!factorised) return false;
-      k.noalias() = w.NegHinv * w.Q_u;
+      k = w.k_free;
     }
     if (!factorised) return false;
     sol.clamped[i] = clamped;
-    // K' = Z (-H^-1) (for a masked factor, -H^-1 is -I on the clamped rows and columns, so the
-    // clamped columns of K' are exactly zero).
-    if (clamped != 0u) {
-      w.Z = w.Q_xu;
-      for (int r = 0; r < NU; ++r)
-        if ((clamped >> r) & 1u) w.Z.col(r).setZero();
-      kernels::gemm(w.Z, w.NegHinv, nullptr, w.Kt);
-    } else {
-      kernels::gemm(w.Q_xu, w.NegHinv, nullptr, w.Kt);
-    }
-    K = w.Kt.transpose();
+    kernels::transpose(w.Kt, K);
     // Value function (the unregularised Q_uu, as Tassa et al.): exact for clamped gains too.
-    w.Quu_k.noalias() = Quu * k;
+    // V_x = Q_x + K' (Q_uu k + Q_u) + Q_xu k;  V_xx = Q_xx + (2 Q_xu + K' Q_uu) K, lower triangle, mirrored.
+    kernels::gemv(Quu, k, nullptr, w.Quu_k);
     w.d1 += k.dot(w.Q_u);
     w.d2 += k.dot(w.Quu_k);
+    w.Quu_k += w.Q_u;
     auto& Vx = sol.V_x[i];
     auto& Vxx = sol.V_xx[i];
-    Vx = w.Q_x;
-    w.Quu_k += w.Q_u;
-    Vx.noalias() += w.Kt * w.Quu_k;
-    Vx.noalias() += w.Q_xu * k;
+    kernels::gemv(w.Kt, w.Quu_k, &w.Q_x, Vx);
+    kernels::gemv_acc(w.Q_xu, k, Vx);
     w.Mt = S(2) * w.Q_xu;
     kernels::gemm_acc(w.Kt, Quu, w.Mt);
-    kernels::gemm(w.Mt, K, &w.Q_xx, w.W);
-    kernels::symmetrise<S, P::NX>(w.W, Vxx);
+    // Q_xx = l_xx (+ H_xx) + f_x' V' f_x is never formed on its own: V_xx needs only its lower triangle.
+    const auto& Qxx0 = settings.mode == SolverMode::full_ddp && HasDynamicsHessian<P> ? w.H_xx : w.l_xx[i];
+    kernels::gemm_lower(w.AtV, fx, w.Mt, K, Qxx0, w.W);
+    kernels::mirror_lower<S, P::NX>(w.W, Vxx);
     S gmax = S(0);
     for (int r = 0; r < NU; ++r) {
       const S g = std::abs(k(r)) / (std::abs(sol.u_bar[i](r)) + S(1));
