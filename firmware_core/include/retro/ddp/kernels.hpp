@@ -226,13 +226,10 @@ inline void gemv(const Mat<S, M, N>& X, const Vec<S, N>& v, const std::type_iden
                  Vec<S, M>& y) noexcept {
   static_assert(is_fixed_dimension<M> && is_fixed_dimension<N>, "gemv: fixed sizes");
   if constexpr (!detail::has_column_packet<S, M>) {
-    if (y0 == nullptr) {
-      y.noalias() = X * v;
-    } else {
-      if (y0 != &y) y = *y0;
-      y.noalias() += X * v;
-    }
+    gemm<S, M, N, 1>(X, v, y0, y);  // a one-column product (Eigen's, without packets)
   } else {
+    // All packets of the column at once (the one-column gemm takes two passes of two packets: measured
+    // 3% slower in the backward pass); each lane is the same chain as gemm's.
     using P = detail::ColumnPacketOf<S, M>;
     constexpr int PS = detail::size_of<P>;
     constexpr int MP = (M + PS - 1) / PS;
