@@ -50,13 +50,13 @@ struct Workspace {
   Mat<S, NU, NU> L = Mat<S, NU, NU>::Zero();      // LDL' factor of Q_uu + mu I (or of the box QP's masked free Hessian)
   Vec<S, NU> neg_inv_d = Vec<S, NU>::Zero();      // -1 / D of that factor (kernels::ldlt_in_place's form)
   Mat<S, NU, NU> Q_uu_reg = Mat<S, NU, NU>::Zero();  // Q_uu + mu I for the box QP
-  Vec<S, NU> k_free = Vec<S, NU>::Zero();         // unconstrained step (box path)
+  Vec<S, NU> k_free = Vec<S, NU>::Zero();         // the unconstrained step (k, unless the box QP runs)
   Vec<S, NU> Quu_k = Vec<S, NU>::Zero();
   Mat<S, NX, NU> Z = Mat<S, NX, NU>::Zero();      // Q_xu with the clamped columns zeroed
   Mat<S, NX, NU> Kt = Mat<S, NX, NU>::Zero();     // K'
   Mat<S, NX, NU> Mt = Mat<S, NX, NU>::Zero();     // K' Q_uu + 2 Q_xu
   Mat<S, NX, NX> W = Mat<S, NX, NX>::Zero();      // V_xx's lower triangle before mirroring
-  Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();  // full-DDP second-order terms
+  Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();  // full-DDP second-order terms (H_xx then takes l_xx too)
   Mat<S, NU, NX> H_ux = Mat<S, NU, NX>::Zero();
   Mat<S, NU, NU> H_uu = Mat<S, NU, NU>::Zero();
   BoxQpResult<S, NU> qp{};
