@@ -70,11 +70,6 @@ template <typename S, int M>
 using ColumnPacketOf = typename ColumnPacket<S, M>::type;
 template <typename S, int M>
 inline constexpr bool has_column_packet = !std::is_void_v<ColumnPacketOf<S, M>>;
-template <typename S, int M>
-inline constexpr int column_packet_size = [] {
-  if constexpr (has_column_packet<S, M>) return size_of<ColumnPacketOf<S, M>>;
-  else return 1;
-}();
 
 #ifdef EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS
 inline constexpr int kRegisters = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS;

@@ -180,7 +180,7 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     w.L.diagonal().array() += w.regularisation;
     auto& k = sol.k[i];
     auto& K = sol.K[i];
-    bool factorised = kernels::ldlt_in_place<S, NU>(w.L, w.neg_inv_d);
+    const bool factorised = kernels::ldlt_in_place<S, NU>(w.L, w.neg_inv_d);
     // The unconstrained step and gains in one solve (K' = -Q_xu H^-1, k = -H^-1 Q_u); with a box, the
     // step is kept when it is inside, else the box QP gives k and the free set, and the gains are
     // solved again with its masked factor.
@@ -206,13 +206,11 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
         for (int r = 0; r < NU; ++r)
           if ((clamped >> r) & 1u) w.Z.col(r).setZero();
         kernels::negated_spd_solve_right<S, P::NX, NU>(w.L, w.neg_inv_d, w.Z, w.Kt);
-        factorised = true;
       }
     } else {
       if (!factorised) return false;
       k = w.k_free;
     }
-    if (!factorised) return false;
     sol.clamped[i] = clamped;
     kernels::transpose(w.Kt, K);
     // Value function (the unregularised Q_uu, as Tassa et al.): exact for clamped gains too.
@@ -229,8 +227,8 @@ inline bool backward_pass(const P& problem, const Settings<typename P::Scalar>& 
     kernels::gemm_acc(w.Kt, Quu, w.Mt);
     // Q_xx = l_xx (+ H_xx) + f_x' V' f_x is never formed on its own: V_xx needs only its lower triangle.
     const auto& Qxx0 = settings.mode == SolverMode::full_ddp && HasDynamicsHessian<P> ? w.H_xx : w.l_xx[i];
-    kernels::gemm_lower(w.AtV, fx, w.Mt, K, Qxx0, w.W);
-    kernels::mirror_lower<S, P::NX>(w.W, Vxx);
+    kernels::gemm_lower(w.AtV, fx, w.Mt, K, Qxx0, Vxx);
+    kernels::mirror_lower<S, P::NX>(Vxx, Vxx);
     S gmax = S(0);
     for (int r = 0; r < NU; ++r) {
       const S g = std::abs(k(r)) / (std::abs(sol.u_bar[i](r)) + S(1));

@@ -55,7 +55,6 @@ struct Workspace {
   Mat<S, NX, NU> Z = Mat<S, NX, NU>::Zero();      // Q_xu with the clamped columns zeroed
   Mat<S, NX, NU> Kt = Mat<S, NX, NU>::Zero();     // K'
   Mat<S, NX, NU> Mt = Mat<S, NX, NU>::Zero();     // K' Q_uu + 2 Q_xu
-  Mat<S, NX, NX> W = Mat<S, NX, NX>::Zero();      // V_xx's lower triangle before mirroring
   Mat<S, NX, NX> H_xx = Mat<S, NX, NX>::Zero();  // full-DDP second-order terms (H_xx then takes l_xx too)
   Mat<S, NU, NX> H_ux = Mat<S, NU, NX>::Zero();
   Mat<S, NU, NU> H_uu = Mat<S, NU, NU>::Zero();
