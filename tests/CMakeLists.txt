@@ -1,6 +1,11 @@
 # Tests. Each area owns tests/<area>/CMakeLists.txt and registers its executables with
 # retro_add_test(); benchmarks live in tests/bench/<area>/ and use retro_add_benchmark().
-find_package(GTest REQUIRED)
+include(RetroTestPackages)
+find_package(GTest QUIET)
+if(NOT GTest_FOUND OR NOT TARGET GTest::gmock)
+  retro_missing_test_package("libgtest-dev libgmock-dev" "the test suite (tests/)")
+  return()
+endif()
 include(GoogleTest)
 include(RetroTesting)
 
@@ -27,6 +32,10 @@ foreach(child IN LISTS children)
 endforeach()
 
 if(RETRO_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_subdirectory(bench)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    retro_missing_test_package(libbenchmark-dev "the benchmarks (tests/bench/)")
+  endif()
 endif()

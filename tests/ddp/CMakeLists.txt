@@ -3,9 +3,15 @@
 retro_add_test(test_ddp SOURCES test_ddp_lq.cpp test_ddp_panda.cpp LABELS ddp)
 retro_add_test(test_ddp_robustness SOURCES test_ddp_robustness.cpp LABELS ddp long)
 
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-retro_add_test(test_ddp_ipopt SOURCES test_ddp_ipopt.cpp LIBS PkgConfig::IPOPT LABELS ddp)
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(IPOPT QUIET IMPORTED_TARGET ipopt)
+endif()
+if(TARGET PkgConfig::IPOPT)
+  retro_add_test(test_ddp_ipopt SOURCES test_ddp_ipopt.cpp LIBS PkgConfig::IPOPT LABELS ddp)
+else()
+  retro_missing_test_package(coinor-libipopt-dev "test_ddp_ipopt (the DDP against Ipopt)")
+endif()
 
 # End-to-end test of `retro plan` (needs the host tool).
 if(TARGET retro)

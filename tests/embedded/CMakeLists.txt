@@ -13,6 +13,11 @@ retro_target_warnings(retro_embedded_host)
 
 find_program(RETRO_QEMU_SYSTEM_ARM qemu-system-arm)
 find_program(RETRO_ARM_NONE_EABI_GXX arm-none-eabi-g++)
+if(NOT RETRO_QEMU_SYSTEM_ARM OR NOT RETRO_ARM_NONE_EABI_GXX)
+  # The test itself still runs and fails with the same message: a missing cross tool never passes silently.
+  retro_missing_test_package("qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib"
+                             "embedded_qemu_matches_host (the Cortex-M7 image)")
+endif()
 
 # One test: cross-build both images (incremental after the first run), run each under QEMU, check the
 # symbols, report size and stack, and compare with the host. Missing tools fail it with a message

@@ -1,7 +1,11 @@
 # Arm model tests: against Orocos KDL (independent reference, test-only dependency) and properties
 # (ABA inverts RNEA, SPD mass matrix, derivatives vs finite differences, energy conservation,
 # allocation-free, bit-identical), plus the `retro model` command end to end.
-find_package(orocos_kdl REQUIRED CONFIG)
+find_package(orocos_kdl CONFIG QUIET)
+if(NOT orocos_kdl_FOUND)
+  retro_missing_test_package(liborocos-kdl-dev "test_model (the arm model against KDL)")
+  return()
+endif()
 find_package(nlohmann_json 3.10 REQUIRED)
 
 retro_add_test(test_model

@@ -15,6 +15,9 @@ if(TARGET test_timing_harness)
 endif()
 
 find_program(RETRO_VALGRIND_EXECUTABLE valgrind)
+if(NOT RETRO_VALGRIND_EXECUTABLE AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  retro_missing_test_package(valgrind "test_timing_callgrind (instruction-count bounds)")
+endif()
 if(TARGET retro AND TARGET sim_hal AND RETRO_VALGRIND_EXECUTABLE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   retro_add_test(test_timing_callgrind SOURCES test_timing_callgrind.cpp LABELS timing long TIMEOUT 300)
   target_compile_definitions(test_timing_callgrind PRIVATE RETRO_BIN="$<TARGET_FILE:retro>"
