@@ -45,30 +45,40 @@ timed() {  # timed <label> <command...>
 
 case "${1:-}" in
   catch)
-    install_missing host_tools/setup/packages-build.txt
+    start=$SECONDS
+    timed packages install_missing host_tools/setup/packages-build.txt
     mkdir -p build
     log "building the retro tool (Release)"
-    configure build/release Release
+    # Only what the main job runs is configured: no tests, benchmarks or header check, so none of the
+    # test-only packages is needed. The test command below turns them on in the same tree.
+    configure build/release Release -DRETRO_BUILD_TESTS=OFF -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_HEADER_CHECK=OFF
     timed build cmake --build build/release --target retro -j "$jobs"
     mkdir -p out
     log "running the main job: one simulated catch"
-    if build/release/host_tools/retro --help | grep -q '^  sim '; then
-      build/release/host_tools/retro sim --plot out/catch.png --trace out/catch.csv
-      echo "plot written to out/catch.png, trace to out/catch.csv"
-    else
-      build/release/host_tools/retro version
-    fi
+    timed run build/release/host_tools/retro sim --plot out/catch.png --trace out/catch.csv
+    log "main job done in $((SECONDS - start)) s"
+    cat <<'NEXT'
+Next, try (docs/tools.md has every command and option):
+  build/release/host_tools/retro sim --method warm_start_mpc --regret    another method, against the oracle
+  build/release/host_tools/retro sweep --throws 50 -j 2 -o out/sweep.csv  every method on 50 random throws
+  build/release/host_tools/retro plot out/sweep.csv -o out/sweep.png      the sweep as a figure
+  build/release/host_tools/retro replay out/catch.csv                     re-run the traced catch, tick for tick
+  bash host_tools/bootstrap.sh test                                       the whole test suite
+NEXT
     ;;
   test)
     start=$SECONDS
-    install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
+    timed packages install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
     mkdir -p build
     log "Release build"
     # Benchmarks are run by hand (docs/performance.md) and never by ctest; building them was 190 s of CPU
     # (bench_ddp alone 114 s, the last job of the build); a tree configured without this flag builds them.
     # The header check (every firmware_core header alone, -fno-exceptions -fno-rtti, strict warnings)
     # runs in the sanitizer tree below, under clang: 79 s of CPU here, and a second compiler's warnings.
-    configure build/release Release -DRETRO_BENCH_NATIVE=OFF -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_HEADER_CHECK=OFF
+    # RETRO_BUILD_TESTS is set explicitly: the main job configures this same tree with tests off.
+    # RETRO_REQUIRE_TEST_PACKAGES: a missing test package fails here instead of leaving tests out.
+    configure build/release Release -DRETRO_BUILD_TESTS=ON -DRETRO_REQUIRE_TEST_PACKAGES=ON \
+      -DRETRO_BENCH_NATIVE=OFF -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_HEADER_CHECK=OFF
     timed build cmake --build build/release -j "$jobs"
     log "Release test suite"
     timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
@@ -84,6 +94,7 @@ case "${1:-}" in
     fi
     mkdir -p build/sanitize
     configure build/sanitize Sanitize -DCMAKE_CXX_COMPILER=clang++ -DRETRO_HEADER_CHECK=ON \
+      -DRETRO_BUILD_TESTS=ON -DRETRO_REQUIRE_TEST_PACKAGES=ON \
       -DRETRO_BUILD_BENCHMARKS=OFF -DRETRO_BUILD_HOST_TOOLS=OFF
     timed build cmake --build build/sanitize -j "$jobs"
     log "Sanitizer test suite (labels long, install, vm and embedded run in Release only)"

@@ -22,6 +22,7 @@
 #include "retro/sim/scenario.hpp"
 #include "retro/sim/sim_random.hpp"
 #include "retro_tools/catch_sim.hpp"
+#include "retro_tools/trace_plot.hpp"
 #include "retro_tools/command.hpp"
 
 namespace {
@@ -94,6 +95,19 @@ void print_human(const ThrowSummary& s) {
                 static_cast<unsigned long long>(c.limited_commands), static_cast<unsigned long long>(c.dropped),
                 static_cast<unsigned long long>(c.timeouts));
   }
+}
+
+// One throw: the block a newcomer reads first (the README's main job), one fact a line.
+void print_single(const ThrowSummary& s) {
+  std::printf("throw '%s', method %s: %s\n", s.scenario.c_str(), s.method.c_str(), s.caught ? "CAUGHT" : "missed");
+  std::printf("  miss distance   %.1f mm (hand-ball relative speed %.2f m/s)\n", s.miss_distance_m * 1e3,
+              s.relative_speed_mps);
+  std::printf("  intercept time  %.3f s after the release\n", s.intercept_time_s);
+  std::printf("  adjustments     %u RETRO adjustments, %u re-plans\n", s.adjustments, s.replans);
+  std::printf("  compute         median tick %.1f us, worst tick %.1f us, %.2f ms in all\n", s.tick_us_median,
+              s.tick_us_max, s.compute_ms_total);
+  if (s.regret) std::printf("  regret          %.4g (control-cost difference %.4g)\n", *s.regret, *s.control_cost_difference);
+  std::printf("  status          %s\n", s.status.c_str());
 }
 
 // The text of the --config file (empty without one); it was loaded successfully before.
@@ -226,6 +240,8 @@ int run_sim(int argc, char** argv) {
     if (s.caught) ++caught;
     if (json) {
       std::printf("%s\n", to_json(s).dump().c_str());
+    } else if (jobs.size() == 1 && !s.can) {
+      print_single(s);
     } else {
       print_human(s);
     }
@@ -240,6 +256,7 @@ int run_sim(int argc, char** argv) {
           std::fprintf(stderr, "retro sim: --trace: %s\n", err.c_str());
           return 1;
         }
+        if (!json) std::printf("  trace           %s (retro plot and retro replay read it)\n", trace_path.c_str());
       }
       if (!plot_path.empty()) {
         const std::string err = retro::tools::write_trace_plot(plot_path, trace, s);
@@ -247,6 +264,7 @@ int run_sim(int argc, char** argv) {
           std::fprintf(stderr, "retro sim: --plot: %s\n", err.c_str());
           return 1;
         }
+        if (!json) std::printf("  plot            %s\n", plot_path.c_str());
       }
     }
   }
