@@ -1,7 +1,7 @@
 #pragma once
-// One simulated catch on the plant, shared by `retro sim` (and usable by `retro sweep` / `retro tune`):
-// the catch configuration (YAML, every field documented in host_tools/configs/default.yaml, defaults
-// built in), the closed-loop run through the lockstep runner, and the per-throw summary.
+// One simulated catch on the plant, shared by `retro sim`, `retro sweep`, `retro tune` and `retro replay`:
+// the closed-loop run through the lockstep runner and the per-throw summary. The configuration is
+// catch_config.hpp, the trace format trace_csv.hpp, the trace plot trace_plot.hpp.
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
@@ -13,48 +13,10 @@
 #include "retro/sim/ball_throw.hpp"
 #include "retro/sim/lockstep_runner.hpp"
 #include "retro/sim/scenario.hpp"
+#include "retro_tools/catch_config.hpp"
+#include "retro_tools/trace_csv.hpp"
 
 namespace retro::tools {
-
-// The DDP knots T of the catch plan. T sizes the planner's and the controller's fixed-size storage (a
-// template parameter of DdpCatchPlanner and CatchingController), so run_catch is built once per
-// supported T and picks one per run from planner.horizon_steps. Each T adds one instantiation of the
-// planner, controller and run loop to catch_sim.cpp (compile time), hence a short list.
-inline constexpr int kDefaultCatchHorizon = 50;  // the firmware's and every run's T unless configured
-inline constexpr int kCatchHorizons[] = {25, 50, 100};
-[[nodiscard]] constexpr bool is_catch_horizon(int t) noexcept {
-  for (const int h : kCatchHorizons)
-    if (h == t) return true;
-  return false;
-}
-// "25, 50, 100" (for messages and --help).
-[[nodiscard]] std::string catch_horizons_text();
-
-struct CatchConfig {
-  control::ControllerSettings<double> controller{};
-  control::InterceptSettings<double> intercept{};
-  control::PlannerSettings<double> planner{};
-  belief::BallTrackerModel<double> tracker{};
-  sim::SimConfig sim{};
-  sim::BallThrow default_throw = default_catch_throw();
-  int horizon_steps = kDefaultCatchHorizon;  // planner.horizon_steps: the plan's T (one of kCatchHorizons)
-  double duration_s = 2.5;  // s of simulated time per throw
-  std::uint64_t seed = 1;   // run seed (sensor noise) of the default throw
-
-  // The built-in throw of `retro sim` without a scenario: released at t = 0.1 s from (3, 0.1, 1.3) m,
-  // aimed (without drag) at (0.5, 0, 0.55) m in 0.9 s.
-  static sim::BallThrow default_catch_throw();
-};
-
-// The built-in defaults (what default.yaml documents).
-[[nodiscard]] CatchConfig default_catch_config();
-
-// Parse YAML text over `out` (fields not given keep their value). Empty on success, else
-// "<source>:<line>:<column>: <field>: <problem>".
-[[nodiscard]] std::string parse_catch_config(const std::string& text, const std::string& source, CatchConfig& out);
-[[nodiscard]] std::string load_catch_config(const std::string& path, CatchConfig& out);
-
-[[nodiscard]] std::optional<control::Method> parse_method(const std::string& name);
 
 // The true intercept for the oracle: the controller's intercept rule applied to the exact ball state
 // (release position and velocity, integrated by the same drag model) at the time tracking starts.
@@ -78,26 +40,6 @@ template <typename Controller>
 
 // The simulation configuration of a run: cfg.sim at the controller's control period.
 [[nodiscard]] sim::SimConfig catch_sim_config(const CatchConfig& cfg);
-
-struct TraceRow {
-  double t_s = 0;
-  int state = 0;
-  double tick_us = 0;
-  Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();      // measured (plant), rad
-  Eigen::Matrix<double, 7, 1> q_cmd = Eigen::Matrix<double, 7, 1>::Zero();  // commanded, rad
-  Eigen::Vector3d tcp = Eigen::Vector3d::Zero();        // m (plant truth)
-  Eigen::Vector3d ball = Eigen::Vector3d::Zero();       // m (plant truth)
-  int ball_phase = 0;
-  bool has_intercept = false;
-  Eigen::Vector3d intercept = Eigen::Vector3d::Zero();  // m, the controller's current intercept point
-  double intercept_t_s = 0;
-  double max_kl = 0;
-  Eigen::Matrix<double, 7, 1> cmd = Eigen::Matrix<double, 7, 1>::Zero();    // sent: rad (position) or N m (torque)
-};
-
-// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), which traces written
-// before they existed lack.
-[[nodiscard]] std::vector<std::string> trace_columns(bool with_command);
 
 // How the controller reaches the plant in run_catch.
 enum class ArmBackend : std::uint8_t {
@@ -173,46 +115,5 @@ struct ThrowSummary {
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,
                        const ArmRoute& route = ArmBackend::direct);
-
-// CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
-[[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);
-// PNG through gnuplot (ball path, predicted intercepts, TCP path, joints); temp file then rename.
-[[nodiscard]] std::string write_trace_plot(const std::string& png_path, const std::vector<TraceRow>& rows,
-                                           const ThrowSummary& summary);
-
-// ---- Replayable traces (retro replay, retro plot; issue #8) ----------------------------------------------
-// A trace may carry what is needed to re-run it: comment lines right after the CSV header line,
-//
-//   # retro-trace-meta/1
-//   # method: retro_sensitivity
-//   #scenario| <one line of the run's scenario YAML: name, seed, duration, ball, camera, integrator, the throw>
-//   #config| <one line of the --config YAML the run used (none: the built-in defaults)>
-//
-// The columns are unchanged, so readers that skip '#' lines (gnuplot, pandas comment='#') read old and
-// extended traces alike; read_trace_csv reads both (meta.present tells which).
-struct TraceMeta {
-  bool present = false;     // read_trace_csv: the trace carried the meta lines
-  std::string method;       // control::to_string(method)
-  sim::Scenario scenario;   // exactly one throw; scenario.seed is the run seed, scenario.name the run's name
-  std::string config_text;  // the YAML config text of the run (empty: the built-in defaults)
-};
-
-// The meta of run_catch(cfg, ball_throw, seed, method, name, ...) with `config_text` (the --config file's text).
-[[nodiscard]] TraceMeta make_trace_meta(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
-                                        control::Method method, const std::string& name, const std::string& config_text);
-// The meta comment lines (each ends with '\n'); write_trace_csv puts them right after the header line.
-void write_trace_meta(std::ostream& out, const TraceMeta& meta);
-// write_trace_csv with the meta lines (meta == nullptr: exactly the old format).
-[[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows,
-                                          const TraceMeta* meta);
-// Reads a trace written by write_trace_csv (with or without meta; extra columns after max_kl are ignored).
-// Empty on success, else "<path>:<line>: <field>: <problem>"; `rows` / `meta` are only assigned on success.
-[[nodiscard]] std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows, TraceMeta& meta);
-// The configuration of a recorded run: the built-in defaults, then `config_text` (the recorded one unless the
-// caller replaces it), then the recorded scenario's ball, camera, integrator and duration. Empty on success.
-[[nodiscard]] std::string config_from_trace_meta(const TraceMeta& meta, const std::string& config_text,
-                                                 const std::string& config_source, CatchConfig& out);
-// The value a trace CSV stores for x (the writer's "%.9g"), so that a re-run compares exactly with a record.
-[[nodiscard]] double trace_csv_value(double x);
 
 }  // namespace retro::tools

@@ -1,6 +1,6 @@
 #pragma once
-// Runs gnuplot on a script and writes one PNG, for the plots of `retro plot` (the trace plot is
-// write_trace_plot in catch_sim.hpp). The script gets the pngcairo terminal and the output file
+// Runs gnuplot on a script and writes one PNG: every plot of the tools (`retro plot`, the trace plot of
+// `retro sim --plot`) goes through it. The script gets the pngcairo terminal and the output file
 // prepended; data goes inline as gnuplot datablocks ($name << EOD ... EOD), so only the script is a
 // temporary file. The PNG is written to <png>.tmp and renamed, so a failed run leaves no half image.
 #include <string>

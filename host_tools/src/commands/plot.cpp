@@ -23,6 +23,7 @@
 
 #include "retro/sim/plant.hpp"
 #include "retro_tools/catch_sim.hpp"
+#include "retro_tools/trace_plot.hpp"
 #include "retro_tools/command.hpp"
 #include "retro_tools/gnuplot.hpp"
 #include "retro_tools/sweep_table.hpp"
