@@ -2,9 +2,12 @@
 # Both README commands on a fresh Debian 12 root, from a fresh clone, as a new user runs them.
 #
 #   sudo bash tests/fresh_root/check.sh [--test] [--keep] [--commit REV] [--root DIR] [--mirror URL]
+#                                       [--pristine DIR]
 #
 # 1. debootstrap --variant=minbase bookworm into a new folder (no compiler, no CMake: only
-#    ca-certificates and git, to clone), with /proc, /sys and /dev bound in;
+#    ca-certificates and git, to clone), with /proc, /sys and /dev bound in; --pristine DIR copies such
+#    a root made earlier by `debootstrap --variant=minbase --include=ca-certificates,git bookworm DIR`
+#    and never entered, instead of downloading it again;
 # 2. git clone of this repository (REV, default HEAD) into it;
 # 3. `bash host_tools/bootstrap.sh catch` inside the chroot: exit status, the wall time of each phase
 #    (packages, build, run), the packages it installed, that out/catch.png exists and that the summary
@@ -17,7 +20,7 @@
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-run_tests=0 keep=0 rev=HEAD root="" mirror=http://deb.debian.org/debian
+run_tests=0 keep=0 rev=HEAD root="" mirror=http://deb.debian.org/debian pristine=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --test) run_tests=1 ;;
@@ -25,7 +28,8 @@ while [ $# -gt 0 ]; do
     --commit) rev=$2; shift ;;
     --root) root=$2; shift ;;
     --mirror) mirror=$2; shift ;;
-    *) echo "usage: $0 [--test] [--keep] [--commit REV] [--root DIR] [--mirror URL]" >&2; exit 2 ;;
+    --pristine) pristine=$2; shift ;;
+    *) echo "usage: $0 [--test] [--keep] [--commit REV] [--root DIR] [--mirror URL] [--pristine DIR]" >&2; exit 2 ;;
   esac
   shift
 done
@@ -50,9 +54,14 @@ cleanup() {
 trap cleanup EXIT
 
 t0=$SECONDS
-debootstrap --variant=minbase --include=ca-certificates,git bookworm "$root" "$mirror" > "$root.debootstrap.log" 2>&1 ||
-  { tail -20 "$root.debootstrap.log"; exit 1; }
-mv "$root.debootstrap.log" "$root/debootstrap.log"
+if [ -n "$pristine" ]; then
+  [ -x "$pristine/usr/bin/git" ] || { echo "check.sh: $pristine is not a minbase root with git" >&2; exit 2; }
+  cp -a "$pristine/." "$root/"
+else
+  debootstrap --variant=minbase --include=ca-certificates,git bookworm "$root" "$mirror" > "$root.debootstrap.log" 2>&1 ||
+    { tail -20 "$root.debootstrap.log"; exit 1; }
+  mv "$root.debootstrap.log" "$root/debootstrap.log"
+fi
 for m in proc sys dev dev/pts; do
   mkdir -p "$root/$m"
   mount --bind "/$m" "$root/$m"
@@ -102,13 +111,13 @@ phase() {
 }
 
 phase catch "bash host_tools/bootstrap.sh catch"
-say "$(grep -E "^throw '.*': " "$root/catch.log" || echo 'no summary line')"
+say "$(grep -E "^throw '.*: (CAUGHT|missed)$" -A6 "$root/catch.log" || echo 'no summary block')"
 if [ -s "$root/work/retro/out/catch.png" ]; then
   say "out/catch.png: $(stat -c %s "$root/work/retro/out/catch.png") bytes"
 else
   say "out/catch.png: MISSING"; failed=1
 fi
-grep -qE "^throw '.*': CAUGHT" "$root/catch.log" || { say "the summary does not say CAUGHT"; failed=1; }
+grep -qE "^throw '.*: CAUGHT$" "$root/catch.log" || { say "the summary does not say CAUGHT"; failed=1; }
 
 if [ "$run_tests" -eq 1 ]; then
   phase test "bash host_tools/bootstrap.sh test"

@@ -102,12 +102,12 @@ void print_single(const ThrowSummary& s) {
   std::printf("throw '%s', method %s: %s\n", s.scenario.c_str(), s.method.c_str(), s.caught ? "CAUGHT" : "missed");
   std::printf("  miss distance   %.1f mm (hand-ball relative speed %.2f m/s)\n", s.miss_distance_m * 1e3,
               s.relative_speed_mps);
-  std::printf("  intercept time  %.3f s after the release\n", s.intercept_time_s);
+  std::printf("  intercept time  %.3f s (simulated time; the controller's final intercept)\n", s.intercept_time_s);
   std::printf("  adjustments     %u RETRO adjustments, %u re-plans\n", s.adjustments, s.replans);
   std::printf("  compute         median tick %.1f us, worst tick %.1f us, %.2f ms in all\n", s.tick_us_median,
               s.tick_us_max, s.compute_ms_total);
   if (s.regret) std::printf("  regret          %.4g (control-cost difference %.4g)\n", *s.regret, *s.control_cost_difference);
-  std::printf("  status          %s\n", s.status.c_str());
+  std::printf("  run ended       %s\n", s.status.c_str());
 }
 
 // The text of the --config file (empty without one); it was loaded successfully before.
