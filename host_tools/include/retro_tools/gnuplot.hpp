@@ -2,7 +2,9 @@
 // Runs gnuplot on a script and writes one PNG: every plot of the tools (`retro plot`, the trace plot of
 // `retro sim --plot`) goes through it. The script gets the pngcairo terminal and the output file
 // prepended; data goes inline as gnuplot datablocks ($name << EOD ... EOD), so only the script is a
-// temporary file. The PNG is written to <png>.tmp and renamed, so a failed run leaves no half image.
+// temporary file. The PNG is written atomically (retro_tools/atomic_file.hpp: gnuplot writes a unique
+// temporary, which is synced and renamed only when gnuplot succeeded), so a failed run leaves no half
+// image and no temporary.
 #include <string>
 
 namespace retro::tools {

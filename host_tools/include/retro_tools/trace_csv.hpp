@@ -32,7 +32,8 @@ struct TraceRow {
 // before they existed lack.
 [[nodiscard]] std::vector<std::string> trace_columns(bool with_command);
 
-// CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
+// CSV of the trace (header + rows), written atomically (retro_tools/atomic_file.hpp). Empty on success, else
+// the error.
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);
 // ---- Replayable traces (retro replay, retro plot; issue #8) ----------------------------------------------
 // A trace may carry what is needed to re-run it: comment lines right after the CSV header line,

@@ -2,7 +2,9 @@
 #include "retro_tools/gnuplot.hpp"
 
 #include <cstdio>
-#include <fstream>
+#include <sstream>
+
+#include "retro_tools/atomic_file.hpp"
 
 namespace retro::tools {
 namespace {
@@ -23,36 +25,25 @@ std::string gnuplot_quote(const std::string& s) {
 }
 
 std::string run_gnuplot_png(const std::string& png_path, const std::string& script, int width_px, int height_px) {
-  const std::string script_path = png_path + ".gp.tmp";
-  const std::string tmp_png = png_path + ".tmp";
-  {
-    std::ofstream g(script_path);
-    if (!g) return png_path + ": cannot write the gnuplot script";
-    g << "set terminal pngcairo size " << width_px << "," << height_px << " font ',11' noenhanced\n"
-      << "set output " << gnuplot_quote(tmp_png) << "\n"
-      << script << "\nunset output\n";
-    if (!g) return png_path + ": cannot write the gnuplot script";
-  }
-  const std::string cmd = "gnuplot " + shell_quote(script_path) + " 2>&1";
+  // the PNG: gnuplot writes the output's unique temporary, committed only when it succeeded
+  AtomicFile png(png_path);
+  if (!png.error().empty()) return png.error();
+  // the script: a unique temporary next to it too (never committed; removed when this returns)
+  AtomicFile script_file(png_path + ".gp");
+  std::ostringstream g;
+  g << "set terminal pngcairo size " << width_px << "," << height_px << " font ',11' noenhanced\n"
+    << "set output " << gnuplot_quote(png.temp_path()) << "\n"
+    << script << "\nunset output\n";
+  if (!script_file.write(g.str())) return png_path + ": cannot write the gnuplot script: " + script_file.error();
+  const std::string cmd = "gnuplot " + shell_quote(script_file.temp_path()) + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) {
-    std::remove(script_path.c_str());
-    return png_path + ": cannot run gnuplot";
-  }
+  if (p == nullptr) return png_path + ": cannot run gnuplot";
   std::string output;
   char buf[256];
   while (std::fgets(buf, sizeof buf, p) != nullptr) output += buf;
   const int rc = pclose(p);
-  std::remove(script_path.c_str());
-  if (rc != 0) {
-    std::remove(tmp_png.c_str());
-    return png_path + ": gnuplot failed (is gnuplot-nox installed?): " + output;
-  }
-  if (std::rename(tmp_png.c_str(), png_path.c_str()) != 0) {
-    std::remove(tmp_png.c_str());
-    return png_path + ": cannot rename " + tmp_png;
-  }
-  return "";
+  if (rc != 0) return png_path + ": gnuplot failed (is gnuplot-nox installed?): " + output;
+  return png.commit();
 }
 
 }  // namespace retro::tools

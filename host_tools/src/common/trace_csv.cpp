@@ -9,6 +9,8 @@
 
 #include "retro_tools/trace_csv.hpp"
 
+#include "retro_tools/atomic_file.hpp"
+
 namespace retro::tools {
 
 std::vector<std::string> trace_columns(bool with_command) {
@@ -228,38 +230,32 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
 }
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows, const TraceMeta* meta) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) return path + ": cannot write the trace";
-    const std::vector<std::string> columns = trace_columns(true);
-    for (std::size_t i = 0; i < columns.size(); ++i) f << (i == 0 ? "" : ",") << columns[i];
+  std::ostringstream f;
+  const std::vector<std::string> columns = trace_columns(true);
+  for (std::size_t i = 0; i < columns.size(); ++i) f << (i == 0 ? "" : ",") << columns[i];
+  f << '\n';
+  if (meta != nullptr) write_trace_meta(f, *meta);  // comment lines, columns unchanged
+  char buf[64];
+  auto num = [&](double x) {
+    std::snprintf(buf, sizeof buf, "%.9g", x);
+    f << ',' << buf;
+  };
+  for (const auto& r : rows) {
+    std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
+    f << buf << ',' << r.state;
+    num(r.tick_us);
+    for (int i = 0; i < 7; ++i) num(r.q(i));
+    for (int i = 0; i < 7; ++i) num(r.q_cmd(i));
+    for (int i = 0; i < 3; ++i) num(r.tcp(i));
+    for (int i = 0; i < 3; ++i) num(r.ball(i));
+    f << ',' << r.ball_phase << ',' << (r.has_intercept ? 1 : 0);
+    for (int i = 0; i < 3; ++i) num(r.intercept(i));
+    num(r.intercept_t_s);
+    num(r.max_kl);
+    for (int i = 0; i < 7; ++i) num(r.cmd(i));
     f << '\n';
-    if (meta != nullptr) write_trace_meta(f, *meta);  // trace_csv.cpp: comment lines, columns unchanged
-    char buf[64];
-    auto num = [&](double x) {
-      std::snprintf(buf, sizeof buf, "%.9g", x);
-      f << ',' << buf;
-    };
-    for (const auto& r : rows) {
-      std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
-      f << buf << ',' << r.state;
-      num(r.tick_us);
-      for (int i = 0; i < 7; ++i) num(r.q(i));
-      for (int i = 0; i < 7; ++i) num(r.q_cmd(i));
-      for (int i = 0; i < 3; ++i) num(r.tcp(i));
-      for (int i = 0; i < 3; ++i) num(r.ball(i));
-      f << ',' << r.ball_phase << ',' << (r.has_intercept ? 1 : 0);
-      for (int i = 0; i < 3; ++i) num(r.intercept(i));
-      num(r.intercept_t_s);
-      num(r.max_kl);
-      for (int i = 0; i < 7; ++i) num(r.cmd(i));
-      f << '\n';
-    }
-    if (!f) return path + ": write failed";
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return path + ": cannot rename " + tmp;
-  return "";
+  return write_file_atomically(path, f.str());
 }
 
 }  // namespace retro::tools
