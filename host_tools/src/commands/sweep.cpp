@@ -13,19 +13,26 @@
 // (kCatchHorizons); each is a parameter point, so every T has its own oracle rows and regret.
 #include <CLI/CLI.hpp>
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <functional>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "retro/hal/linux/ball_packet.hpp"
+#include "retro_tools/atomic_file.hpp"
 #include "retro_tools/batch_run.hpp"
 #include "retro_tools/catch_sim.hpp"
 #include "retro_tools/command.hpp"
+#include "retro_tools/progress.hpp"
 #include "retro_tools/sweep_table.hpp"
 
 namespace {
@@ -80,10 +87,83 @@ void print_method_summary(const std::vector<SweepRow>& rows) {
   }
 }
 
+// Set by SIGINT / SIGTERM: the sweep starts no further run, the running ones end and keep their rows.
+std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "g_stop is set in a signal handler");
+
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+
+// SIGINT and SIGTERM (Ctrl-C, scancel, a scheduler's time limit) stop the sweep cleanly while it runs;
+// SA_RESETHAND makes a second one act as usual (the rows appended so far are on disk either way).
+class StopOnSignals {
+ public:
+  StopOnSignals() {
+    struct sigaction sa{};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopOnSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+ private:
+  struct sigaction old_int_{}, old_term_{};
+};
+
+template <class T>
+std::string joined(const std::vector<T>& values) {
+  std::string s;
+  char buf[64];
+  for (const auto& v : values) {
+    if constexpr (std::is_same_v<T, std::string>) {
+      s += (s.empty() ? "" : ",") + v;
+    } else {
+      std::snprintf(buf, sizeof buf, "%.17g", static_cast<double>(v));
+      s += (s.empty() ? "" : ",") + std::string(buf);
+    }
+  }
+  return s;
+}
+
+// The parameters line of the table: everything that decides which runs the jobs are (the config file
+// by its CRC-32 and size, since its text may set any value), so that --resume and merge can tell a table
+// of another sweep.
+std::string sweep_params(int throws, std::uint64_t seed, const std::vector<std::string>& methods,
+                         const std::vector<double>& kl, const std::vector<double>& eta,
+                         const std::vector<double>& noise, const std::vector<int>& horizon,
+                         const std::string& config_path, std::size_t total_jobs, std::uint64_t shard_i,
+                         std::uint64_t shard_n) {
+  std::string config = "defaults";
+  if (!config_path.empty()) {
+    std::ifstream f(config_path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string text = ss.str();
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "crc32:%08x/%zu",
+                  retro::hal::crc32_ieee(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
+                  text.size());
+    config = buf;
+  }
+  std::string p = "throws=" + std::to_string(throws) + " seed=" + std::to_string(seed) + " methods=" +
+                  joined(methods) + " kl_threshold=" + joined(kl) + " eta=" + joined(eta) + " noise_std_m=" +
+                  joined(noise) + " horizon_steps=" + joined(horizon) + " config=" + config +
+                  " jobs=" + std::to_string(total_jobs);
+  if (shard_n > 1) p += " shard=" + std::to_string(shard_i) + "/" + std::to_string(shard_n);
+  return p;
+}
+
 int run_merge(const std::vector<std::string>& inputs, const std::string& output) {
   std::vector<SweepRow> rows;
-  std::string err = retro::tools::merge_sweep_tables(inputs, rows);
-  if (err.empty()) err = retro::tools::write_sweep_table(output, rows);
+  std::string params;
+  std::string err = retro::tools::merge_sweep_tables(inputs, rows, &params);
+  if (err.empty()) err = retro::tools::write_sweep_table(output, rows, params);
   if (!err.empty()) {
     std::fprintf(stderr, "retro sweep merge: %s\n", err.c_str());
     return 1;
@@ -102,7 +182,9 @@ int run_sweep(int argc, char** argv) {
           retro::tools::catch_horizons_text() +
           ".\nRegret is against the oracle at the same grid point (the same T). The table is the same for any\n"
           "--jobs (except the measured compute times tick_us_median, tick_us_max, compute_ms_total). Combine\n"
-          "shards with `retro sweep merge`.",
+          "shards with `retro sweep merge`. Nothing is lost: every finished run is a row on disk; SIGINT or\n"
+          "SIGTERM stops after the running runs (exit 130), and --resume runs what is missing. A run that\n"
+          "fails is a row whose status says why (run_failed: ...).",
       "retro sweep"};
   std::string config_path, output, shard_text;
   int throws = 10;
@@ -111,7 +193,7 @@ int run_sweep(int argc, char** argv) {
   std::vector<std::string> method_names;
   std::vector<double> kl_values, eta_values, noise_values;
   std::vector<int> horizon_values;
-  bool progress = false;
+  bool progress = false, resume = false;
   app.add_option("--config", config_path, "YAML config (default: the built-in defaults, host_tools/configs/default.yaml)")
       ->check(CLI::ExistingFile);
   app.add_option("--throws", throws, "number of randomized throws (default 10)")->check(CLI::Range(1, 1000000));
@@ -130,8 +212,14 @@ int run_sweep(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--jobs,-j", jobs, "runs in parallel (threads; default 1)")->check(CLI::Range(1u, 256u));
   app.add_option("--shard", shard_text, "i/N: run only the jobs with index % N == i (0 <= i < N)");
-  app.add_option("-o,--output", output, "the CSV table to write (temporary file, then renamed)");
-  app.add_flag("--progress", progress, "progress line on stderr even when stderr is not a terminal");
+  app.add_option("-o,--output", output,
+                 "the CSV table: rows are appended (and synced) as runs end, in the order they end; when all are "
+                 "done the table is rewritten in job order with the regret (atomically)");
+  app.add_flag("--resume", resume,
+               "keep the rows already in -o (a killed or interrupted sweep) and run only the missing jobs; the "
+               "table must be of the same sweep (its parameters line); without the file: start afresh");
+  app.add_flag("--progress", progress,
+               "progress line on stderr (done/total, rate, time left) even when stderr is not a terminal");
   auto* merge = app.add_subcommand("merge", "combine shard tables: retro sweep merge a.csv b.csv -o all.csv");
   std::vector<std::string> merge_inputs;
   std::string merge_output;
@@ -219,38 +307,8 @@ int run_sweep(int argc, char** argv) {
         job_list.push_back(j);
       }
   const std::size_t total_jobs = job_list.size();
-  std::vector<Job> mine;
-  for (const auto& j : job_list)
-    if (j.index % shard_n == shard_i) mine.push_back(j);
-
-  std::vector<retro::tools::BatchJob> batch;
-  for (const auto& j : mine)
-    batch.push_back({&points[j.point].cfg, throw_list[j.throw_index], base_seed + j.throw_index, j.method,
-                     "random#" + std::to_string(j.throw_index)});
-  const bool tty = isatty(fileno(stderr)) != 0;
-  double last_print = -1e9;
-  auto show = [&](std::size_t d, std::size_t n, double t) {
-    if (!(tty ? t - last_print >= 0.25 || d == n : t - last_print >= 1.0 || d == n)) return;
-    last_print = t;
-    const double left = d > 0 ? t * static_cast<double>(n - d) / static_cast<double>(d) : 0.0;
-    std::fprintf(stderr, "%sretro sweep: %zu/%zu runs (%.0f%%), %.1f s elapsed, about %.0f s left%s", tty ? "\r" : "",
-                 d, n, n == 0 ? 100.0 : 100.0 * static_cast<double>(d) / static_cast<double>(n), t, left,
-                 tty ? (d == n ? "\033[K\n" : "\033[K") : "\n");
-  };
-  const unsigned n_threads = std::max(1u, std::min<unsigned>(jobs, static_cast<unsigned>(std::max<std::size_t>(mine.size(), 1))));
-  std::vector<retro::tools::ThrowSummary> summaries;
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::string run_err = retro::tools::run_batch(batch, n_threads, summaries,
-                                                      progress || tty ? std::function<void(std::size_t, std::size_t, double)>(show) : nullptr);
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!run_err.empty()) {
-    std::fprintf(stderr, "retro sweep: %s (no table written)\n", run_err.c_str());
-    return 2;
-  }
-  std::vector<SweepRow> rows(mine.size());
-  for (std::size_t k = 0; k < mine.size(); ++k) {
-    const Job& j = mine[k];
-    SweepRow& r = rows[k];
+  auto row_of = [&](const Job& j) {
+    SweepRow r;
     r.job = j.index;
     r.point = j.point;
     r.throw_index = j.throw_index;
@@ -259,22 +317,124 @@ int run_sweep(int argc, char** argv) {
     r.eta = points[j.point].eta;
     r.noise_std_m = points[j.point].noise_std_m;
     r.horizon_steps = points[j.point].horizon_steps;
-    r.summary = std::move(summaries[k]);
+    r.summary.method = retro::control::to_string(j.method);
+    return r;
+  };
+  const std::string params = sweep_params(throws, base_seed, method_names, kl_values, eta_values, noise_values,
+                                          horizon_values, config_path, total_jobs, shard_i, shard_n);
+
+  // the rows already in the table (--resume): each must be the job of this sweep it says it is
+  std::vector<SweepRow> rows;
+  std::vector<bool> have(total_jobs, false);
+  const bool resuming = resume && access(output.c_str(), F_OK) == 0;
+  if (resuming) {
+    bool dropped = false;
+    std::string err = retro::tools::drop_partial_last_line(output, dropped);
+    std::string table_params;
+    if (err.empty()) err = retro::tools::read_sweep_table(output, rows, &table_params);
+    if (err.empty() && table_params != params)
+      err = output + ": --resume: the table is of another sweep (its parameters: \"" + table_params +
+            "\"; this sweep's: \"" + params + "\")";
+    for (std::size_t k = 0; err.empty() && k < rows.size(); ++k) {
+      const SweepRow& r = rows[k];
+      const std::string at = output + ":" + std::to_string(r.source_line) + ": job: ";
+      if (r.job >= total_jobs || r.job % shard_n != shard_i) {
+        err = at + "job " + std::to_string(r.job) + " is not a job of this sweep";
+      } else if (have[r.job]) {
+        err = at + "job " + std::to_string(r.job) + " appears twice";
+      } else {
+        const SweepRow want = row_of(job_list[r.job]);
+        if (r.point != want.point || r.throw_index != want.throw_index || r.seed != want.seed ||
+            r.summary.method != want.summary.method || r.horizon_steps != want.horizon_steps)
+          err = at + "job " + std::to_string(r.job) + " is another run than this sweep's job " + std::to_string(r.job);
+      }
+      if (err.empty()) have[r.job] = true;
+    }
+    if (!err.empty()) {
+      std::fprintf(stderr, "retro sweep: %s\n", err.c_str());
+      return 1;
+    }
+    if (dropped) std::fprintf(stderr, "retro sweep: %s: dropped a partial last row\n", output.c_str());
+  } else {
+    // a new table: the header and the parameters line, then the rows as they come
+    const std::string err = retro::tools::write_file_atomically(output, retro::tools::sweep_table_head(params));
+    if (!err.empty()) {
+      std::fprintf(stderr, "retro sweep: -o: %s\n", err.c_str());
+      return 1;
+    }
   }
+  const std::size_t resumed = rows.size();
+  std::vector<Job> todo;
+  std::size_t mine = 0;
+  for (const auto& j : job_list)
+    if (j.index % shard_n == shard_i) {
+      ++mine;
+      if (!have[j.index]) todo.push_back(j);
+    }
+
+  std::vector<retro::tools::BatchJob> batch;
+  for (const auto& j : todo)
+    batch.push_back({&points[j.point].cfg, throw_list[j.throw_index], base_seed + j.throw_index, j.method,
+                     "random#" + std::to_string(j.throw_index)});
+  retro::tools::SweepTableAppender table;
+  if (const std::string err = table.open(output); !err.empty()) {
+    std::fprintf(stderr, "retro sweep: -o: %s\n", err.c_str());
+    return 1;
+  }
+  const unsigned n_threads = std::max(1u, std::min<unsigned>(jobs, static_cast<unsigned>(std::max<std::size_t>(todo.size(), 1))));
+  retro::tools::ProgressLine line("retro sweep", "runs", todo.size(), progress);
+  std::string append_error;
+  retro::tools::BatchControl control;
+  control.threads = n_threads;
+  control.stop = &g_stop;
+  control.on_result = [&](std::size_t k, retro::tools::ThrowSummary&& s) {
+    SweepRow r = row_of(todo[k]);
+    r.summary = std::move(s);
+    if (append_error.empty()) {
+      append_error = table.append(r);
+      if (!append_error.empty()) g_stop.store(true);  // a row that cannot be kept: stop running
+    }
+    rows.push_back(std::move(r));
+  };
+  control.progress = [&](std::size_t d) { line.update(d); };
+  g_stop.store(false);
+  StopOnSignals signals;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t ran = retro::tools::run_batch(batch, control);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  line.finish(ran);
+  table.close();
+  if (!append_error.empty()) {
+    std::fprintf(stderr, "retro sweep: -o: %s (the rows before it are kept; --resume runs the rest)\n",
+                 append_error.c_str());
+    return 2;
+  }
+  if (ran < todo.size()) {
+    std::fprintf(stderr,
+                 "retro sweep: interrupted: %s holds %zu of %zu runs%s; the same command with --resume runs the "
+                 "other %zu\n",
+                 output.c_str(), rows.size(), mine, shard_n > 1 ? " of this shard" : "", mine - rows.size());
+    return 130;
+  }
+  // complete: the table in job order, with the regret, replaces the appended one
+  std::sort(rows.begin(), rows.end(), [](const SweepRow& a, const SweepRow& b) { return a.job < b.job; });
   retro::tools::fill_regret(rows);
-  const std::string err = retro::tools::write_sweep_table(output, rows);
+  const std::string err = retro::tools::write_sweep_table(output, rows, params);
   if (!err.empty()) {
     std::fprintf(stderr, "retro sweep: -o: %s\n", err.c_str());
     return 1;
   }
   int failures = 0;
   for (const auto& r : rows)
-    if (r.summary.status.rfind("plant_failure", 0) == 0 || r.summary.status.rfind("invalid", 0) == 0) ++failures;
+    if (r.summary.status.rfind("plant_failure", 0) == 0 || r.summary.status.rfind("invalid", 0) == 0 ||
+        retro::tools::is_failed_run(r.summary))
+      ++failures;
   std::printf("wrote %s: %zu rows (%zu throws x %zu methods x %zu points", output.c_str(), rows.size(),
               throw_list.size(), methods.size(), points.size());
   if (shard_n > 1)
     std::printf(", shard %llu/%llu of %zu jobs", static_cast<unsigned long long>(shard_i),
                 static_cast<unsigned long long>(shard_n), total_jobs);
+  if (resumed > 0) std::printf(", %zu of them from the resumed table", resumed);
   std::printf("), wall %.2f s with --jobs %u\n", wall_s, n_threads);
   print_method_summary(rows);
   if (failures > 0) {

@@ -43,46 +43,82 @@ std::string set_config_number(const std::string& source, const std::string& dott
   return parse_catch_config(yaml, source, cfg);
 }
 
-std::string run_batch(const std::vector<BatchJob>& jobs, unsigned threads, std::vector<ThrowSummary>& out,
-                      const std::function<void(std::size_t, std::size_t, double)>& progress) {
-  out.assign(jobs.size(), ThrowSummary{});
-  std::vector<std::string> errors(jobs.size());
+namespace {
+constexpr const char* kRunFailed = "run_failed: ";
+}  // namespace
+
+ThrowSummary failed_run_summary(const BatchJob& job, const std::string& what) {
+  ThrowSummary s;
+  s.scenario = job.name;
+  s.method = control::to_string(job.method);
+  s.controller_state = "none";
+  s.status = kRunFailed + what;
+  return s;
+}
+
+bool is_failed_run(const ThrowSummary& s) { return s.status.rfind(kRunFailed, 0) == 0; }
+
+std::size_t run_batch(const std::vector<BatchJob>& jobs, const BatchControl& control) {
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
+  std::mutex result_mu;  // one on_result at a time
   std::mutex mu;
   std::condition_variable cv;
+  auto stopped = [&] { return control.stop != nullptr && control.stop->load(); };
   auto worker = [&]() {
     for (;;) {
+      if (stopped()) break;
       const std::size_t k = next.fetch_add(1);
       if (k >= jobs.size()) break;
       const BatchJob& j = jobs[k];
+      ThrowSummary s;
       try {
-        out[k] = run_catch(*j.cfg, j.ball_throw, j.seed, j.method, j.name, nullptr);
+        s = j.cfg == nullptr ? failed_run_summary(j, "no configuration")
+                             : run_catch(*j.cfg, j.ball_throw, j.seed, j.method, j.name, nullptr);
       } catch (const std::exception& e) {
-        errors[k] = j.name + ": " + e.what();
+        s = failed_run_summary(j, e.what());
+      } catch (...) {
+        s = failed_run_summary(j, "unknown exception");
+      }
+      {
+        std::lock_guard<std::mutex> lock(result_mu);
+        control.on_result(k, std::move(s));
       }
       done.fetch_add(1);
       std::lock_guard<std::mutex> lock(mu);
       cv.notify_one();
     }
+    std::lock_guard<std::mutex> lock(mu);
+    cv.notify_one();
   };
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed_s = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  const unsigned n = std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(std::max<std::size_t>(jobs.size(), 1))));
+  const unsigned n =
+      std::max(1u, std::min<unsigned>(control.threads, static_cast<unsigned>(std::max<std::size_t>(jobs.size(), 1))));
   std::vector<std::thread> pool;
   pool.reserve(n);
   for (unsigned i = 0; i < n; ++i) pool.emplace_back(worker);
   {
+    // until every job ended, or (stopped) every started job ended
     std::unique_lock<std::mutex> lock(mu);
-    while (done.load() < jobs.size()) {
+    for (;;) {
+      const std::size_t d = done.load();
+      if (d >= jobs.size() || (stopped() && d >= std::min(next.load(), jobs.size()))) break;
       cv.wait_for(lock, std::chrono::milliseconds(250));
-      if (progress && done.load() < jobs.size()) progress(done.load(), jobs.size(), elapsed_s());
+      if (control.progress) control.progress(done.load());
     }
   }
   for (auto& t : pool) t.join();
-  if (progress) progress(jobs.size(), jobs.size(), elapsed_s());
-  for (const auto& e : errors)
-    if (!e.empty()) return e;
+  if (control.progress) control.progress(done.load());
+  return done.load();
+}
+
+std::string run_batch(const std::vector<BatchJob>& jobs, unsigned threads, std::vector<ThrowSummary>& out) {
+  out.assign(jobs.size(), ThrowSummary{});
+  BatchControl c;
+  c.threads = threads;
+  c.on_result = [&](std::size_t k, ThrowSummary&& s) { out[k] = std::move(s); };
+  (void)run_batch(jobs, c);
+  for (std::size_t k = 0; k < out.size(); ++k)
+    if (is_failed_run(out[k])) return jobs[k].name + ": " + out[k].status.substr(std::string(kRunFailed).size());
   return "";
 }
 

@@ -1,14 +1,21 @@
 // The `retro sweep` table (see retro_tools/sweep_table.hpp).
 #include "retro_tools/sweep_table.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <optional>
+#include <sstream>
+
+#include "retro_tools/atomic_file.hpp"
 
 namespace retro::tools {
 namespace {
@@ -121,41 +128,80 @@ std::vector<std::string> sweep_columns() {
           "control_cost", "relative_speed_mps", "controller_state", "status"};
 }
 
-std::string write_sweep_table(const std::string& path, const std::vector<SweepRow>& rows) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) return path + ": cannot write the sweep table";
-    const auto cols = sweep_columns();
-    for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
-    f << '\n';
-    for (const auto& r : rows) {
-      const ThrowSummary& s = r.summary;
-      f << r.job << ',' << r.point << ',' << r.throw_index << ',' << r.seed << ',' << quote(s.method) << ','
-        << num(r.kl_threshold) << ',' << num(r.eta) << ',' << num(r.noise_std_m) << ',' << r.horizon_steps << ','
-        << quote(s.scenario) << ','
-        << (s.caught ? 1 : 0) << ',' << num(s.miss_distance_m) << ',' << num(s.intercept_time_s) << ','
-        << s.adjustments << ',' << s.replans << ',' << num(s.tick_us_median) << ',' << num(s.tick_us_max) << ','
-        << num(s.compute_ms_total) << ',' << (s.regret ? num(*s.regret) : "") << ','
-        << (s.control_cost_difference ? num(*s.control_cost_difference) : "") << ',' << num(s.cost) << ','
-        << num(s.control_cost) << ',' << num(s.relative_speed_mps) << ',' << quote(s.controller_state) << ','
-        << quote(s.status) << '\n';
-    }
-    f.flush();
-    if (!f) {
-      f.close();
-      std::remove(tmp.c_str());
-      return path + ": write failed";
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return path + ": cannot rename " + tmp;
-  }
+std::string sweep_table_head(const std::string& params) {
+  std::string h;
+  const auto cols = sweep_columns();
+  for (std::size_t i = 0; i < cols.size(); ++i) h += (i ? "," : "") + cols[i];
+  h += '\n';
+  if (!params.empty()) h += std::string(kSweepParamsTag) + " " + params + "\n";
+  return h;
+}
+
+std::string sweep_table_row(const SweepRow& r) {
+  const ThrowSummary& s = r.summary;
+  std::ostringstream f;
+  f << r.job << ',' << r.point << ',' << r.throw_index << ',' << r.seed << ',' << quote(s.method) << ','
+    << num(r.kl_threshold) << ',' << num(r.eta) << ',' << num(r.noise_std_m) << ',' << r.horizon_steps << ','
+    << quote(s.scenario) << ',' << (s.caught ? 1 : 0) << ',' << num(s.miss_distance_m) << ','
+    << num(s.intercept_time_s) << ',' << s.adjustments << ',' << s.replans << ',' << num(s.tick_us_median) << ','
+    << num(s.tick_us_max) << ',' << num(s.compute_ms_total) << ',' << (s.regret ? num(*s.regret) : "") << ','
+    << (s.control_cost_difference ? num(*s.control_cost_difference) : "") << ',' << num(s.cost) << ','
+    << num(s.control_cost) << ',' << num(s.relative_speed_mps) << ',' << quote(s.controller_state) << ','
+    << quote(s.status) << '\n';
+  return f.str();
+}
+
+std::string write_sweep_table(const std::string& path, const std::vector<SweepRow>& rows, const std::string& params) {
+  std::string text = sweep_table_head(params);
+  for (const auto& r : rows) text += sweep_table_row(r);
+  return write_file_atomically(path, text);
+}
+
+std::string SweepTableAppender::open(const std::string& path) {
+  close();
+  path_ = path;
+  fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) return path + ": cannot open the sweep table to append: " + std::strerror(errno);
   return "";
 }
 
-std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& rows_out) {
+std::string SweepTableAppender::append(const SweepRow& row) {
+  if (fd_ < 0) return path_ + ": the sweep table is not open";
+  // one write() per row: a row is on disk whole or not at all (a torn last line, possible only when the
+  // machine stops mid-write, is dropped by drop_partial_last_line)
+  const std::string line = sweep_table_row(row);
+  std::size_t off = 0;
+  while (off < line.size()) {
+    const ssize_t n = ::write(fd_, line.data() + off, line.size() - off);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return path_ + ": cannot append a row: " + std::strerror(n == 0 ? EIO : errno);
+    off += static_cast<std::size_t>(n);
+  }
+  if (::fdatasync(fd_) != 0) return path_ + ": cannot sync a row: " + std::strerror(errno);
+  return "";
+}
+
+void SweepTableAppender::close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+std::string drop_partial_last_line(const std::string& path, bool& dropped) {
+  dropped = false;
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return path + ": cannot open the sweep table";
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string text = ss.str();
+  if (text.empty() || text.back() == '\n') return "";
+  const auto last = text.find_last_of('\n');
+  const off_t keep = last == std::string::npos ? 0 : static_cast<off_t>(last + 1);
+  if (::truncate(path.c_str(), keep) != 0) return path + ": cannot drop the partial last line: " + std::strerror(errno);
+  dropped = true;
+  return "";
+}
+
+std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& rows_out, std::string* params_out) {
   std::ifstream f(path);
   if (!f) return path + ": cannot open the sweep table";
   std::string line;
@@ -177,11 +223,20 @@ std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& row
     return path + ":1: header: " + std::to_string(fields.size()) + " columns, expected " +
            std::to_string(cols.size());
   std::vector<SweepRow> rows;
+  std::string params;
   int line_no = 1;
+  const std::string params_tag = std::string(kSweepParamsTag) + " ";
   while (std::getline(f, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
+    if (line[0] == '#') {  // the parameters line; other comment lines are skipped
+      if (line.rfind(params_tag, 0) == 0) {
+        if (!params.empty()) return path + ":" + std::to_string(line_no) + ": params: a second parameters line";
+        params = line.substr(params_tag.size());
+      }
+      continue;
+    }
     const std::string at = path + ":" + std::to_string(line_no) + ": ";
     if (!split_csv(line, fields)) return at + "row: unterminated quote";
     if (fields.size() != cols.size())
@@ -230,6 +285,7 @@ std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& row
     rows.push_back(std::move(r));
   }
   rows_out = std::move(rows);
+  if (params_out != nullptr) *params_out = params;
   return "";
 }
 
@@ -252,13 +308,33 @@ void fill_regret(std::vector<SweepRow>& rows) {
   }
 }
 
-std::string merge_sweep_tables(const std::vector<std::string>& paths, std::vector<SweepRow>& out) {
+std::string sweep_params_without_shard(const std::string& params) {
+  std::istringstream in(params);
+  std::string out;
+  for (std::string token; in >> token;)
+    if (token.rfind("shard=", 0) != 0) out += (out.empty() ? "" : " ") + token;
+  return out;
+}
+
+std::string merge_sweep_tables(const std::vector<std::string>& paths, std::vector<SweepRow>& out,
+                               std::string* params_out) {
   std::vector<SweepRow> all;
   std::map<std::uint64_t, std::string> seen;  // job -> the table that had it
+  std::string common, common_from;
   for (const auto& p : paths) {
     std::vector<SweepRow> rows;
-    const std::string err = read_sweep_table(p, rows);
+    std::string params;
+    const std::string err = read_sweep_table(p, rows, &params);
     if (!err.empty()) return err;
+    params = sweep_params_without_shard(params);
+    if (!params.empty()) {
+      if (common.empty()) {
+        common = params;
+        common_from = p;
+      } else if (params != common) {
+        return p + ": params: another sweep than " + common_from + " (\"" + params + "\" vs \"" + common + "\")";
+      }
+    }
     for (auto& r : rows) {
       const auto [it, inserted] = seen.emplace(r.job, p);
       if (!inserted)
@@ -270,6 +346,7 @@ std::string merge_sweep_tables(const std::vector<std::string>& paths, std::vecto
   std::sort(all.begin(), all.end(), [](const SweepRow& a, const SweepRow& b) { return a.job < b.job; });
   fill_regret(all);
   out = std::move(all);
+  if (params_out != nullptr) *params_out = common;
   return "";
 }
 
