@@ -10,10 +10,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -26,7 +26,9 @@
 #include "retro/belief/ball_tracker.hpp"
 #include "retro/belief/gmm_predictor.hpp"
 #include "retro_tools/ball_flight_sim.hpp"
+#include "retro_tools/atomic_file.hpp"
 #include "retro_tools/command.hpp"
+#include "retro_tools/progress.hpp"
 #include "retro_tools/number_file.hpp"
 
 namespace {
@@ -45,7 +47,8 @@ struct Library {
   int throws_used = 0;
 };
 
-Library make_library(int throws, int per_throw, double plane_x, double min_time_to_go, std::uint64_t seed) {
+Library make_library(int throws, int per_throw, double plane_x, double min_time_to_go, std::uint64_t seed,
+                     rt::ProgressLine& progress) {
   std::mt19937_64 rng(seed);
   rb::BallTrackerModel<double> model;
   rt::FlightParams flight;
@@ -56,6 +59,7 @@ Library make_library(int throws, int per_throw, double plane_x, double min_time_
   cam.outlier_probability = 0.01;
   Library lib;
   for (int i = 0; i < throws; ++i) {
+    progress.update(static_cast<std::uint64_t>(i));
     const rt::Throw th = rt::sample_throw(spec, flight, rng);
     double t_cross = 0.0;
     rt::FlightState x_cross;
@@ -81,6 +85,7 @@ Library make_library(int throws, int per_throw, double plane_x, double min_time_
     const int take = std::min<int>(per_throw, static_cast<int>(candidates.size()));
     for (int j = 0; j < take; ++j) lib.samples.push_back(candidates[static_cast<std::size_t>(j)]);
   }
+  progress.finish(static_cast<std::uint64_t>(throws));
   return lib;
 }
 
@@ -99,7 +104,7 @@ double log_gauss(const Sample& x, const Sample& mean, const Eigen::LLT<Cov>& llt
 
 // EM on standardised data. Returns the final mean log-likelihood per sample (standardised units).
 double fit_em(const std::vector<Sample>& data, int K, int max_iter, double reg, double tol, std::mt19937_64& rng,
-              std::vector<Component>& comps, int& iterations) {
+              std::vector<Component>& comps, int& iterations, rt::ProgressLine& progress) {
   const std::size_t N = data.size();
   // k-means++ seeding
   std::vector<Sample> centres;
@@ -138,6 +143,7 @@ double fit_em(const std::vector<Sample>& data, int K, int max_iter, double reg, 
   double prev = -std::numeric_limits<double>::infinity(), ll = prev;
   iterations = 0;
   for (int it = 0; it < max_iter; ++it) {
+    progress.update(static_cast<std::uint64_t>(it));  // of the budget: EM usually stops earlier (tol)
     // M step
     for (int k = 0; k < K; ++k) {
       double nk = 0.0;
@@ -184,6 +190,7 @@ double fit_em(const std::vector<Sample>& data, int K, int max_iter, double reg, 
     if (std::abs(ll - prev) < tol * (1.0 + std::abs(ll))) break;
     prev = ll;
   }
+  progress.finish(static_cast<std::uint64_t>(iterations));
   return ll;
 }
 
@@ -194,7 +201,11 @@ int run_fit_gmm(int argc, char** argv) {
   std::uint64_t seed = 1;
   double plane_x = 0.45, min_ttg = 0.02, reg = 1e-4, tol = 1e-7;
   std::string out_path;
-  app.add_option("--out", out_path, "parameter file to write (written to a temporary name, then renamed)")->required();
+  bool progress = false;
+  app.add_option("--out", out_path, "parameter file to write (atomically: unique temporary, fsync, rename)")->required();
+  app.add_flag("--progress", progress,
+               "progress lines on stderr (library throws, EM iterations of the budget: done/total, rate, time left) "
+               "even when stderr is not a terminal");
   app.add_option("--throws", throws, "simulated throws in the library")->check(CLI::Range(10, 1000000));
   app.add_option("--samples-per-throw", per_throw, "tracker states sampled per throw")->check(CLI::Range(1, 1000));
   app.add_option("--components", components, "mixture components (<= compiled-in kInterceptGmmComponents)")
@@ -211,7 +222,8 @@ int run_fit_gmm(int argc, char** argv) {
       ->check(CLI::Range(0, 1000000));
   CLI11_PARSE(app, argc, argv);
 
-  const Library lib = make_library(throws, per_throw, plane_x, min_ttg, seed);
+  rt::ProgressLine library_line("retro fit-gmm: library", "throws", static_cast<std::uint64_t>(throws), progress);
+  const Library lib = make_library(throws, per_throw, plane_x, min_ttg, seed, library_line);
   if (static_cast<int>(lib.samples.size()) < 20 * components) {
     std::fprintf(stderr, "retro fit-gmm: only %zu samples for %d components (--throws too small)\n",
                  lib.samples.size(), components);
@@ -229,7 +241,8 @@ int run_fit_gmm(int argc, char** argv) {
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ull);
   std::vector<Component> comps;
   int iterations = 0;
-  const double ll = fit_em(z, components, max_iter, reg, tol, rng, comps, iterations);
+  rt::ProgressLine em_line("retro fit-gmm: EM", "iterations", static_cast<std::uint64_t>(max_iter), progress);
+  const double ll = fit_em(z, components, max_iter, reg, tol, rng, comps, iterations, em_line);
 
   // Parameter array in the core's layout, back in physical units.
   std::vector<double> values = {rb::kGmmMagic, rb::kGmmVersion, double(components), double(kDX), double(kDY),
@@ -251,7 +264,9 @@ int run_fit_gmm(int argc, char** argv) {
   // Held-out report on fresh throws: RMS error of the point and of the time to go, and mean normalised error.
   nlohmann::json report;
   if (validate > 0) {
-    const Library val = make_library(validate, per_throw, plane_x, min_ttg, seed + 1);
+    rt::ProgressLine validate_line("retro fit-gmm: held-out throws", "throws", static_cast<std::uint64_t>(validate),
+                                   progress);
+    const Library val = make_library(validate, per_throw, plane_x, min_ttg, seed + 1, validate_line);
     double se_point = 0.0, se_time = 0.0, nees = 0.0;
     std::size_t n = 0;
     for (const auto& s : val.samples) {
@@ -272,39 +287,25 @@ int run_fit_gmm(int argc, char** argv) {
       report["heldout_mean_nees_3dof"] = nees / double(n);
     }
   }
-  // Write to a temporary name, then rename.
-  const std::string tmp = out_path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) {
-      std::fprintf(stderr, "retro fit-gmm: --out %s: cannot write\n", out_path.c_str());
-      return 1;
-    }
-    f << "# retro GMM intercept predictor (firmware_core/include/retro/belief/gmm_predictor.hpp layout)\n";
-    f << "# generated by: retro fit-gmm";
-    for (int i = 1; i < argc; ++i) f << ' ' << argv[i];
-    f << "\n# throws " << lib.throws_used << ", samples " << lib.samples.size() << ", EM iterations " << iterations
-      << ", mean log-likelihood (standardised) " << ll << "\n";
-    f << "# magic version K DX DY | plane normal, offset | axis1 | axis2\n";
-    char buf[64];
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      std::snprintf(buf, sizeof buf, "%.17g", values[i]);
-      f << buf;
-      const bool end_header = (i + 1 == static_cast<std::size_t>(rb::kGmmHeaderSize));
-      const bool end_comp = i + 1 > static_cast<std::size_t>(rb::kGmmHeaderSize) &&
-                            (i + 1 - static_cast<std::size_t>(rb::kGmmHeaderSize)) % (1 + kD + kD * kD) == 0;
-      f << ((end_header || end_comp) ? "\n" : " ");
-      if (end_header) f << "# per component: weight, mean (9), covariance (81, row-major)\n";
-    }
-    if (!f) {
-      std::fprintf(stderr, "retro fit-gmm: --out %s: write failed\n", out_path.c_str());
-      return 1;
-    }
+  std::ostringstream f;
+  f << "# retro GMM intercept predictor (firmware_core/include/retro/belief/gmm_predictor.hpp layout)\n";
+  f << "# generated by: retro fit-gmm";
+  for (int i = 1; i < argc; ++i) f << ' ' << argv[i];
+  f << "\n# throws " << lib.throws_used << ", samples " << lib.samples.size() << ", EM iterations " << iterations
+    << ", mean log-likelihood (standardised) " << ll << "\n";
+  f << "# magic version K DX DY | plane normal, offset | axis1 | axis2\n";
+  char buf[64];
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.17g", values[i]);
+    f << buf;
+    const bool end_header = (i + 1 == static_cast<std::size_t>(rb::kGmmHeaderSize));
+    const bool end_comp = i + 1 > static_cast<std::size_t>(rb::kGmmHeaderSize) &&
+                          (i + 1 - static_cast<std::size_t>(rb::kGmmHeaderSize)) % (1 + kD + kD * kD) == 0;
+    f << ((end_header || end_comp) ? "\n" : " ");
+    if (end_header) f << "# per component: weight, mean (9), covariance (81, row-major)\n";
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, out_path, ec);
-  if (ec) {
-    std::fprintf(stderr, "retro fit-gmm: --out %s: rename failed: %s\n", out_path.c_str(), ec.message().c_str());
+  if (const std::string err = rt::write_file_atomically(out_path, f.str()); !err.empty()) {
+    std::fprintf(stderr, "retro fit-gmm: --out %s\n", err.c_str());
     return 1;
   }
   report["out"] = out_path;

@@ -20,10 +20,11 @@
 #include <vector>
 
 #include "retro/sim/scenario.hpp"
-#include "retro/sim/sim_random.hpp"
+#include "retro_tools/batch_run.hpp"
 #include "retro_tools/catch_sim.hpp"
 #include "retro_tools/trace_plot.hpp"
 #include "retro_tools/command.hpp"
+#include "retro_tools/progress.hpp"
 
 namespace {
 
@@ -122,7 +123,7 @@ std::string read_text(const std::string& path) {
 int run_sim(int argc, char** argv) {
   CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
   std::string config_path, scenario_path, trace_path, plot_path, method_name, can_interface;
-  bool json = false, regret = false, over_can = false, can_fd = false;
+  bool json = false, regret = false, over_can = false, can_fd = false, progress = false;
   int random_throws = 0;
   std::uint64_t seed = 0;
   bool seed_given = false;
@@ -149,6 +150,9 @@ int run_sim(int argc, char** argv) {
                  "in between); the interface must carry no other traffic (with --can-fd: MTU 72)");
   app.add_flag("--can-fd", can_fd,
                "with --over-can or --can-interface: the CAN FD PDO layout (one 16-byte TPDO per axis, BRS)");
+  app.add_flag("--progress", progress,
+               "with several throws (--random, --scenario): progress line on stderr (done/total, rate, time left) "
+               "even when stderr is not a terminal");
   CLI11_PARSE(app, argc, argv);
   seed_given = seed_opt->count() > 0;
   if (!scenario_path.empty() && random_throws > 0) {
@@ -198,10 +202,9 @@ int run_sim(int argc, char** argv) {
                       sc.run_seed(i)});
   } else if (random_throws > 0) {
     const std::uint64_t base = seed_given ? seed : cfg.seed;
-    retro::sim::SimRandom rng(base);
-    const retro::sim::ThrowDistribution dist;
+    const std::vector<retro::sim::BallThrow> list = retro::tools::random_throws(cfg, base, random_throws);
     for (int i = 0; i < random_throws; ++i)
-      jobs.push_back({"random#" + std::to_string(i), retro::sim::sample_throw(dist, cfg.sim.plant.ball, rng),
+      jobs.push_back({"random#" + std::to_string(i), list[static_cast<std::size_t>(i)],
                       base + static_cast<std::uint64_t>(i)});
   } else {
     jobs.push_back({"default", cfg.default_throw, seed_given ? seed : cfg.seed});
@@ -213,7 +216,10 @@ int run_sim(int argc, char** argv) {
   }
   int caught = 0;
   int failures = 0;
+  retro::tools::ProgressLine line("retro sim", "throws", jobs.size(), progress && jobs.size() > 1);
+  const bool show_progress = jobs.size() > 1;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (show_progress) line.update(i);
     std::vector<retro::tools::TraceRow> trace;
     const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty());
     retro::tools::ArmRoute route(!can_interface.empty() ? retro::tools::ArmBackend::socketcan
@@ -238,6 +244,7 @@ int run_sim(int argc, char** argv) {
     }
     if (s.status.rfind("plant_failure", 0) == 0) ++failures;
     if (s.caught) ++caught;
+    if (show_progress) line.clear();
     if (json) {
       std::printf("%s\n", to_json(s).dump().c_str());
     } else if (jobs.size() == 1 && !s.can) {
@@ -268,6 +275,7 @@ int run_sim(int argc, char** argv) {
       }
     }
   }
+  if (show_progress) line.finish(jobs.size());
   if (!json && jobs.size() > 1)
     std::printf("caught %d of %zu throws (%.1f%%)\n", caught, jobs.size(), 100.0 * caught / jobs.size());
   return failures > 0 ? 2 : 0;

@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -29,7 +30,9 @@
 #include "retro/hal/linux/monotonic_clock.hpp"
 #include "retro/hal/linux/realtime_loop.hpp"
 #include "retro_tools/catch_sim.hpp"
+#include "retro_tools/atomic_file.hpp"
 #include "retro_tools/command.hpp"
+#include "retro_tools/progress.hpp"
 #include "retro_tools/timing_harness.hpp"
 
 #if defined(__has_include)
@@ -232,21 +235,15 @@ nlohmann::json report_json(const Report& r) {
 }
 
 std::string write_csv(const std::string& path, const std::vector<TimingTick>& ticks, const std::vector<TimingThrow>& throws) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) return path + ": cannot write";
-    f << "throw,profile,method,tick,state,tick_ns,cpu_ns,flags,observations\n";
-    for (const auto& t : ticks) {
-      const TimingThrow& th = throws[t.throw_index % throws.size()];
-      f << t.throw_index << ',' << th.profile << ',' << retro::control::to_string(th.method) << ',' << t.tick << ','
-        << state_name(t.state) << ',' << t.ns << ',' << t.cpu_ns << ',' << static_cast<int>(t.flags) << ','
-        << static_cast<int>(t.observations) << '\n';
-    }
-    if (!f) return path + ": write failed";
+  std::ostringstream f;
+  f << "throw,profile,method,tick,state,tick_ns,cpu_ns,flags,observations\n";
+  for (const auto& t : ticks) {
+    const TimingThrow& th = throws[t.throw_index % throws.size()];
+    f << t.throw_index << ',' << th.profile << ',' << retro::control::to_string(th.method) << ',' << t.tick << ','
+      << state_name(t.state) << ',' << t.ns << ',' << t.cpu_ns << ',' << static_cast<int>(t.flags) << ','
+      << static_cast<int>(t.observations) << '\n';
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return path + ": cannot rename " + tmp;
-  return "";
+  return retro::tools::write_file_atomically(path, f.str());
 }
 
 // ---- the real-time mode ---------------------------------------------------------------------------------------
@@ -586,7 +583,7 @@ int run_timing(int argc, char** argv) {
   std::string config_path, method_name, inputs = "worst", csv_path;
   int throws = 400;
   std::uint64_t seed = 1;
-  bool json = false, rt = false, equivalence = false, probe = false;
+  bool json = false, rt = false, equivalence = false, probe = false, progress = false;
   int probe_adjustments = 8;
   int probe_throw = -1;
   std::vector<std::size_t> probe_ticks;
@@ -600,6 +597,8 @@ int run_timing(int argc, char** argv) {
   app.add_option("--method", method_name, "only this method (default: the methods in turn)");
   app.add_option("--csv", csv_path, "write every controller tick (throw, profile, method, tick, state, ns, flags)");
   app.add_flag("--json", json, "print one JSON document instead of the tables");
+  app.add_flag("--progress", progress,
+               "progress line on stderr (throws done/total, rate, time left) even when stderr is not a terminal");
   app.add_option("--replay-top", replay_top, "re-measure the N slowest ticks of each state (0: do not)")
       ->check(CLI::Range(0, 10000));
   app.add_option("--replays", replays, "replays per re-measured tick (the minimum is kept)")->check(CLI::Range(1, 100));
@@ -662,8 +661,10 @@ int run_timing(int argc, char** argv) {
   records.reserve(list.size());
   std::uint64_t steps = 0;
   TimingRig rig;
+  retro::tools::ProgressLine line("retro timing", "throws", list.size(), progress);
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < list.size(); ++i) {
+    line.update(i);  // between throws: the drawing is never inside a timed tick
     const std::string err = rig.reset(list[i], static_cast<std::uint32_t>(i));
     if (!err.empty()) {
       std::fprintf(stderr, "retro timing: throw %zu: %s\n", i, err.c_str());
@@ -685,6 +686,7 @@ int run_timing(int argc, char** argv) {
     records.push_back(rec);
   }
   const double elapsed = wall_s(t0, std::chrono::steady_clock::now());
+  line.finish(list.size());
   if (!csv_path.empty()) {
     const std::string err = write_csv(csv_path, ticks, list);
     if (!err.empty()) {

@@ -23,7 +23,9 @@
 
 #include "retro_tools/batch_run.hpp"
 #include "retro_tools/catch_sim.hpp"
+#include "retro_tools/atomic_file.hpp"
 #include "retro_tools/command.hpp"
+#include "retro_tools/progress.hpp"
 
 #if RETRO_HAVE_NLOPT
 #include <nlopt.h>
@@ -86,6 +88,7 @@ struct Search {
   double regret_weight = 0, compute_weight = 0;
   unsigned jobs = 1;
   bool json = false;
+  retro::tools::ProgressLine* progress = nullptr;  // evaluations done of the budget
   std::vector<Evaluation> history;
   Evaluation best;
   std::string error;  // set when an evaluation could not run; the search stops
@@ -115,7 +118,7 @@ struct Search {
       if (with_oracle) batch.push_back({&cfg, throw_list[t], seed + t, retro::control::Method::oracle, name});
     }
     std::vector<retro::tools::ThrowSummary> out;
-    error = retro::tools::run_batch(batch, jobs, out, nullptr);
+    error = retro::tools::run_batch(batch, jobs, out);
     if (!error.empty()) return -1e300;
     const std::size_t step = with_oracle ? 2 : 1;
     double regret_sum = 0, compute_sum = 0;
@@ -130,9 +133,11 @@ struct Search {
     e.mean_compute_ms = compute_sum / e.throws;
     e.score = static_cast<double>(e.caught) / e.throws - regret_weight * e.mean_regret -
               compute_weight * e.mean_compute_ms;
+    if (progress != nullptr) progress->clear();
     print(e, history.size());
     history.push_back(e);
     if (e.score > best.score) best = e;
+    if (progress != nullptr) progress->update(history.size());
     return e.score;
   }
 
@@ -207,7 +212,7 @@ int run_tune(int argc, char** argv) {
   std::uint64_t seed = 0;
   double regret_weight = 1e-4, compute_weight = 0;
   unsigned jobs = 1;
-  bool json = false;
+  bool json = false, progress = false;
   app.add_option("--config", config_path, "base YAML config (default: the built-in defaults)")->check(CLI::ExistingFile);
   app.add_option("--method", method_name, "the method to tune (default retro_sensitivity)");
   app.add_option("--params", param_names, "comma-separated parameters to tune (default kl_threshold,velocity_weight)")
@@ -223,8 +228,11 @@ int run_tune(int argc, char** argv) {
                  "penalty per ms of mean compute per throw (default 0: measured time makes the search load-dependent)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--jobs,-j", jobs, "runs in parallel (threads; default 1)")->check(CLI::Range(1u, 256u));
-  app.add_option("-o,--output", output, "the best configuration (YAML; temporary file, then renamed)")->required();
+  app.add_option("-o,--output", output, "the best configuration (YAML; written atomically: unique temporary, fsync, rename)")->required();
   app.add_flag("--json", json, "one JSON line per evaluation and for the result");
+  app.add_flag("--progress", progress,
+               "progress line on stderr (evaluations done of --evaluations, rate, time left) even when stderr is "
+               "not a terminal");
   CLI11_PARSE(app, argc, argv);
 
   Search s;
@@ -301,8 +309,12 @@ int run_tune(int argc, char** argv) {
   nlopt_set_initial_step1(opt, 0.2);
   nlopt_set_xtol_abs1(opt, 1e-4);
   double fmax = 0;
+  retro::tools::ProgressLine line("retro tune", "evaluations", static_cast<std::uint64_t>(evaluations), progress);
+  s.progress = &line;
   const nlopt_result res = nlopt_optimize(opt, x.data(), &fmax);
   nlopt_destroy(opt);
+  line.finish(s.history.size());
+  s.progress = nullptr;
   if (!s.error.empty()) {
     std::fprintf(stderr, "retro tune: %s\n", s.error.c_str());
     return s.error.rfind("--params", 0) == 0 ? 1 : 2;
@@ -334,20 +346,8 @@ int run_tune(int argc, char** argv) {
       return 2;
     }
   }
-  const std::string tmp = output + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << text;
-    f.flush();
-    if (!f) {
-      std::remove(tmp.c_str());
-      std::fprintf(stderr, "retro tune: -o: %s: cannot write the config\n", output.c_str());
-      return 1;
-    }
-  }
-  if (std::rename(tmp.c_str(), output.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    std::fprintf(stderr, "retro tune: -o: %s: cannot rename %s\n", output.c_str(), tmp.c_str());
+  if (const std::string err = retro::tools::write_file_atomically(output, text); !err.empty()) {
+    std::fprintf(stderr, "retro tune: -o: %s\n", err.c_str());
     return 1;
   }
   if (json) {
