@@ -14,3 +14,7 @@ if(TARGET test_tools_commands)  # not in a Sanitize tree (label long)
                              RETRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_tools_commands retro)
 endif()
+# The shared helpers (atomic writes, the progress line, failed runs as rows): fast, label tools.
+if(TARGET retro_tools_common)
+  retro_add_test(test_tools_common SOURCES test_tools_common.cpp LIBS retro_tools_common LABELS tools)
+endif()

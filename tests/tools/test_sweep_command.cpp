@@ -7,7 +7,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <signal.h>
+#include <sys/wait.h>
+
 #include <algorithm>
+#include <chrono>
+#include <thread>
 #include <cstdio>
 #include <map>
 #include <set>
@@ -35,7 +40,8 @@ Table read_table(const std::string& path) {
   const auto lines = lines_of(read_file(path));
   if (lines.empty()) return t;
   t.header = split(lines[0]);
-  for (std::size_t i = 1; i < lines.size(); ++i) t.rows.push_back(split(lines[i]));
+  for (std::size_t i = 1; i < lines.size(); ++i)
+    if (!lines[i].empty() && lines[i][0] != '#') t.rows.push_back(split(lines[i]));  // the parameters line aside
   return t;
 }
 
@@ -51,6 +57,8 @@ std::string without_timing(const std::string& path) {
     out += "\n";
   };
   add(t.header);
+  for (const auto& l : lines_of(read_file(path)))
+    if (!l.empty() && l[0] == '#') out += l + "\n";  // the parameters line
   for (const auto& r : t.rows) add(r);
   return out;
 }
@@ -59,7 +67,7 @@ TEST(SweepCommand, HelpNamesTheOptionsAndTheSupportedHorizons) {
   const ToolRun r = run_tool("sweep --help");
   EXPECT_EQ(r.status, 0) << r.out;
   for (const char* s : {"--throws", "--methods", "--kl-threshold", "--eta", "--noise-std", "--horizon", "--jobs",
-                        "--shard", "--progress", "merge", "25, 50, 100"})
+                        "--shard", "--progress", "--resume", "merge", "25, 50, 100"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   const ToolRun m = run_tool("sweep merge --help");
   EXPECT_EQ(m.status, 0) << m.out;
@@ -185,7 +193,9 @@ TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
 TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   const std::string good = tmp_path("sweep_good.csv"), bad = tmp_path("sweep_bad.csv"), out = tmp_path("sweep_out.csv");
   ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle,retro_sensitivity -o " + good).status, 0);
-  const auto lines = lines_of(read_file(good));
+  std::vector<std::string> lines;  // header and rows (the parameters line aside)
+  for (const auto& l : lines_of(read_file(good)))
+    if (l.empty() || l[0] != '#') lines.push_back(l);
   ASSERT_EQ(lines.size(), 3u);
   const Table t = read_table(good);
 
@@ -228,7 +238,17 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
     std::remove(out.c_str());
     const ToolRun rm = run_tool("sweep merge " + bad + " -o " + out);
     ASSERT_EQ(rm.status, 0) << rm.out;
-    EXPECT_EQ(without_timing(out), without_timing(good));
+    EXPECT_EQ(read_table(out).rows, read_table(good).rows);
+  }
+  // tables of two different sweeps
+  {
+    const std::string other = tmp_path("sweep_other.csv");
+    ASSERT_EQ(run_tool("sweep --throws 1 --seed 99 --methods warm_start_mpc -o " + other).status, 0);
+    std::remove(out.c_str());
+    const ToolRun ro = run_tool("sweep merge " + good + " " + other + " -o " + out);
+    EXPECT_EQ(ro.status, 1) << ro.out;
+    EXPECT_NE(ro.out.find(other + ": params: another sweep than " + good), std::string::npos) << ro.out;
+    EXPECT_FALSE(exists(out));
   }
   // overlapping shards
   write_file(bad, read_file(good));
@@ -257,6 +277,103 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   r = run_tool("sweep --throws 1 --methods oracle -o " + tmp_path("no/such/dir/t.csv"));
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("no/such/dir/t.csv: cannot write"), std::string::npos) << r.out;
+}
+
+// Every long command shows the sweep's progress line with --progress when stderr is not a terminal (and
+// nothing without it): done/total, the rate and the final count.
+TEST(Progress, EveryLongCommandPrintsTheSameLineWithProgress) {
+  const std::string gmm = tmp_path("progress.gmm"), tuned = tmp_path("progress.yaml");
+  struct Case {
+    std::string args, line;
+  };
+  for (const Case& c : {Case{"sim --random 2 --seed 3 --json", "retro sim: 2/2 throws (100%)"},
+                        Case{"timing --throws 1 --replay-top 0 --json", "retro timing: 1/1 throws (100%)"},
+                        Case{"fit-gmm --throws 60 --iterations 5 --validate-throws 10 --out " + gmm,
+                             "retro fit-gmm: library: 60/60 throws (100%)"},
+                        Case{"tune --throws 1 --evaluations 2 --regret-weight 0 -o " + tuned,
+                             "retro tune: 2/2 evaluations (100%)"}}) {
+    const ToolRun with = run_tool(c.args + " --progress");
+    EXPECT_EQ(with.status, 0) << c.args << "\n" << with.out;
+    EXPECT_NE(with.out.find(c.line), std::string::npos) << c.args << "\n" << with.out;
+    EXPECT_NE(with.out.find("/s"), std::string::npos) << "the rate: " << with.out;
+    const ToolRun without = run_tool(c.args, false);
+    EXPECT_EQ(without.out.find(c.line), std::string::npos) << "progress without a terminal or --progress:\n"
+                                                            << without.out;
+  }
+}
+
+// Nothing is lost: a sweep killed (SIGKILL, or SIGINT: a clean stop) part way keeps every finished row on
+// disk, and `--resume` runs only the missing jobs and gives the table of one uninterrupted run (the
+// compute-time columns aside); a torn last row is dropped; a table of another sweep is refused.
+class SweepResume : public ::testing::Test {
+ protected:
+  // 16 runs: enough that the sweep is still running when the second row is on disk
+  const std::string common_ = "sweep --throws 8 --seed 13 --methods oracle,retro_paper ";
+  std::vector<std::string> args(const std::string& out) const {
+    return {"sweep", "--throws", "8", "--seed", "13", "--methods", "oracle,retro_paper", "-o", out};
+  }
+  // Starts the sweep, waits (bounded) until `rows` rows are on disk, sends `sig`; the wait status.
+  int interrupt(const std::string& out, std::size_t rows, int sig) {
+    std::remove(out.c_str());
+    const pid_t pid = spawn_tool(args(out), out + ".log");
+    EXPECT_GT(pid, 0);
+    for (int i = 0; i < 6000 && (!exists(out) || read_table(out).rows.size() < rows); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    ::kill(pid, sig);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return status;
+  }
+};
+
+TEST_F(SweepResume, KilledAndInterruptedSweepsResumeToTheUninterruptedTable) {
+  const std::string ref = tmp_path("resume_ref.csv"), killed = tmp_path("resume_killed.csv"),
+                    stopped = tmp_path("resume_stopped.csv");
+  const ToolRun r = run_tool(common_ + "-o " + ref);
+  ASSERT_EQ(r.status, 0) << r.out;
+  ASSERT_EQ(read_table(ref).rows.size(), 16u);
+
+  // SIGKILL after 2 rows: those rows (at least) are on disk, in a valid table
+  const int ks = interrupt(killed, 2, SIGKILL);
+  ASSERT_TRUE(WIFSIGNALED(ks)) << "the sweep ended before it was killed";
+  const std::size_t kept = read_table(killed).rows.size();
+  EXPECT_GE(kept, 2u);
+  EXPECT_LT(kept, 16u);
+  // a row torn by the machine stopping mid-write is dropped on resume
+  {
+    std::ofstream f(killed, std::ios::app);
+    f << "5,0,2,15,retro_pa";
+  }
+  const ToolRun rk = run_tool(common_ + "--resume -o " + killed);
+  ASSERT_EQ(rk.status, 0) << rk.out;
+  EXPECT_NE(rk.out.find("dropped a partial last row"), std::string::npos) << rk.out;
+  EXPECT_NE(rk.out.find(std::to_string(kept) + " of them from the resumed table"), std::string::npos) << rk.out;
+  EXPECT_EQ(without_timing(killed), without_timing(ref));
+
+  // SIGINT after 1 row: a clean stop (exit 130) that keeps the finished rows and says how to go on
+  const int ss = interrupt(stopped, 1, SIGINT);
+  ASSERT_TRUE(WIFEXITED(ss)) << "SIGINT should stop the sweep cleanly";
+  EXPECT_EQ(WEXITSTATUS(ss), 130);
+  const std::string log = read_file(stopped + ".log");
+  EXPECT_NE(log.find("interrupted: " + stopped + " holds"), std::string::npos) << log;
+  EXPECT_NE(log.find("--resume"), std::string::npos) << log;
+  const std::size_t kept_int = read_table(stopped).rows.size();
+  EXPECT_GE(kept_int, 1u);
+  EXPECT_LT(kept_int, 16u);
+  // resuming a table with other parameters is refused, and the table is left as it was
+  const std::string before = read_file(stopped);
+  const ToolRun other = run_tool("sweep --throws 8 --seed 14 --methods oracle,retro_paper --resume -o " + stopped);
+  EXPECT_EQ(other.status, 1) << other.out;
+  EXPECT_NE(other.out.find(stopped + ": --resume: the table is of another sweep"), std::string::npos) << other.out;
+  EXPECT_EQ(read_file(stopped), before);
+  const ToolRun rs = run_tool(common_ + "--resume -o " + stopped);
+  ASSERT_EQ(rs.status, 0) << rs.out;
+  EXPECT_EQ(without_timing(stopped), without_timing(ref));
+  // resuming a complete table runs nothing and keeps it
+  const ToolRun again = run_tool(common_ + "--resume -o " + stopped);
+  ASSERT_EQ(again.status, 0) << again.out;
+  EXPECT_NE(again.out.find("16 of them from the resumed table"), std::string::npos) << again.out;
+  EXPECT_EQ(without_timing(stopped), without_timing(ref));
 }
 
 }  // namespace

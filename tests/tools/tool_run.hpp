@@ -1,6 +1,8 @@
 #pragma once
 // Runs the `retro` binary (RETRO_BIN) from the tests of tests/tools and collects its output.
+#include <fcntl.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -28,6 +30,25 @@ inline ToolRun run_tool(const std::string& args, bool drop_stderr = false) {
   const int rc = pclose(p);
   r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   return r;
+}
+
+// Starts `retro <args>` without waiting (stdout and stderr to `log`); the caller waits with waitpid.
+inline pid_t spawn_tool(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd >= 0) {
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+  }
+  std::vector<char*> argv;
+  std::string bin = RETRO_BIN;
+  argv.push_back(bin.data());
+  std::vector<std::string> copy = args;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(bin.c_str(), argv.data());
+  ::_exit(127);
 }
 
 inline std::string tmp_path(const std::string& name) { return ::testing::TempDir() + "retro_tools_" + name; }
