@@ -50,7 +50,7 @@ TEST(PlotCommand, SweepFiguresWithTheTablesCounts) {
   for (const char* s : {"-success.png", "-compute.png", "-vs-eta.png"}) EXPECT_TRUE(is_png(prefix + s)) << s;
   EXPECT_FALSE(exists(prefix + "-vs-kl_threshold.png"));  // not swept
   // the plotted counts are the table's
-  const auto lines = lines_of(read_file(csv));
+  const auto lines = table_lines(csv);
   const auto header = split(lines[0]);
   std::size_t c_method = 0, c_caught = 0;
   for (std::size_t i = 0; i < header.size(); ++i) {
@@ -86,7 +86,7 @@ TEST(PlotCommand, RegretVsHorizonFigureFromAHorizonSweep) {
   const ToolRun r = run_tool("plot " + csv + " -o " + prefix);
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(is_png(prefix + "-regret-vs-horizon.png")) << r.out;
-  const auto lines = lines_of(read_file(csv));
+  const auto lines = table_lines(csv);
   const auto header = split(lines[0]);
   auto col = [&](const std::string& name) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
@@ -164,7 +164,7 @@ TEST(PlotCommand, MalformedInputNamesFileLineAndField) {
   // a sweep table with a bad field
   const std::string table = tmp_path("plot_table.csv");
   ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle -o " + table).status, 0);
-  const auto t = lines_of(read_file(table));
+  const auto t = table_lines(table);
   auto f = split(t[1]);
   const auto h = split(t[0]);
   f[static_cast<std::size_t>(std::find(h.begin(), h.end(), "caught") - h.begin())] = "yes";

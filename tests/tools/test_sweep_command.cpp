@@ -193,9 +193,7 @@ TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
 TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   const std::string good = tmp_path("sweep_good.csv"), bad = tmp_path("sweep_bad.csv"), out = tmp_path("sweep_out.csv");
   ASSERT_EQ(run_tool("sweep --throws 1 --methods oracle,retro_sensitivity -o " + good).status, 0);
-  std::vector<std::string> lines;  // header and rows (the parameters line aside)
-  for (const auto& l : lines_of(read_file(good)))
-    if (l.empty() || l[0] != '#') lines.push_back(l);
+  const auto lines = table_lines(good);  // header and rows (the parameters line aside)
   ASSERT_EQ(lines.size(), 3u);
   const Table t = read_table(good);
 
@@ -254,7 +252,7 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   write_file(bad, read_file(good));
   ToolRun r = run_tool("sweep merge " + good + " " + bad + " -o " + out);
   EXPECT_EQ(r.status, 1);
-  EXPECT_NE(r.out.find(bad + ":2: job: job 0 appears twice (also in " + good + ")"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(bad + ":3: job: job 0 appears twice (also in " + good + ")"), std::string::npos) << r.out;
 
   // bad arguments: exit 1, the option and field named, an existing output untouched
   const std::string bad_cfg = tmp_path("sweep_bad_horizon.yaml");

@@ -74,6 +74,14 @@ inline std::vector<std::string> lines_of(const std::string& text) {
   return out;
 }
 
+// The header and rows of a sweep table (its '#' parameters line aside).
+inline std::vector<std::string> table_lines(const std::string& path) {
+  std::vector<std::string> out;
+  for (auto& l : lines_of(read_file(path)))
+    if (l.empty() || l[0] != '#') out.push_back(std::move(l));
+  return out;
+}
+
 // Simple comma split (the tables of these tests have no quoted fields).
 inline std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> out;
