@@ -1,4 +1,6 @@
-# Script mode: install BUILD_DIR into WORK_DIR/prefix, build CONSUMER_SOURCE against it, run it.
+# Script mode: install BUILD_DIR into WORK_DIR/prefix, build CONSUMER_SOURCE against it (find_package), run
+# each of its programs; then build the hal_linux and sim_hal programs again with only the flags
+# `pkg-config --cflags --libs retro retro-sim` gives (CXX, the compiler), and run them.
 file(REMOVE_RECURSE "${WORK_DIR}")
 execute_process(COMMAND ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix"
                 RESULT_VARIABLE rc OUTPUT_QUIET)
@@ -14,8 +16,47 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build "${WORK_DIR}/build" RESULT_VARI
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "building the consumer failed: ${rc}")
 endif()
-execute_process(COMMAND "${WORK_DIR}/build/retro_consumer" RESULT_VARIABLE rc OUTPUT_VARIABLE out)
-message(STATUS "consumer printed: ${out}")
-if(NOT rc EQUAL 0 OR NOT out MATCHES "consumer ok")
-  message(FATAL_ERROR "the consumer did not run correctly: rc=${rc}")
+
+function(run_program exe expected)
+  execute_process(COMMAND "${exe}" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message(STATUS "${exe} printed: ${out}${err}")
+  if(NOT rc EQUAL 0 OR NOT out MATCHES "${expected}")
+    message(FATAL_ERROR "${exe} did not run correctly: rc=${rc}")
+  endif()
+endfunction()
+run_program("${WORK_DIR}/build/retro_consumer" "consumer ok")
+run_program("${WORK_DIR}/build/retro_consumer_linux" "consumer hal_linux ok")
+run_program("${WORK_DIR}/build/retro_consumer_sim" "consumer sim_hal ok")
+
+# pkg-config: the same programs from the .pc files alone
+find_program(PKG_CONFIG pkg-config REQUIRED)
+foreach(pc retro retro-sim)
+  if(NOT EXISTS "${WORK_DIR}/prefix/lib/pkgconfig/${pc}.pc")
+    message(FATAL_ERROR "${pc}.pc was not installed (expected in ${WORK_DIR}/prefix/lib/pkgconfig)")
+  endif()
+endforeach()
+set(ENV{PKG_CONFIG_PATH} "${WORK_DIR}/prefix/lib/pkgconfig")
+execute_process(COMMAND "${PKG_CONFIG}" --cflags retro OUTPUT_VARIABLE cflags RESULT_VARIABLE rc
+                OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(NOT rc EQUAL 0 OR NOT cflags MATCHES "-ffp-contract=off")
+  message(FATAL_ERROR "pkg-config --cflags retro: rc=${rc}, '${cflags}' (expected -ffp-contract=off)")
 endif()
+foreach(prog linux sim)
+  set(pcs retro)
+  if(prog STREQUAL "sim")
+    set(pcs retro-sim)
+  endif()
+  execute_process(COMMAND "${PKG_CONFIG}" --cflags --libs ${pcs} OUTPUT_VARIABLE flags RESULT_VARIABLE rc
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "pkg-config --cflags --libs ${pcs} failed: ${rc}")
+  endif()
+  separate_arguments(flag_list UNIX_COMMAND "${flags}")
+  set(exe "${WORK_DIR}/pkgconfig_${prog}")
+  execute_process(COMMAND "${CXX}" -O1 "${CONSUMER_SOURCE}/main_${prog}.cpp" -o "${exe}" ${flag_list}
+                  RESULT_VARIABLE rc ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "building main_${prog}.cpp with `pkg-config --cflags --libs ${pcs}` (${flags}) failed:\n${err}")
+  endif()
+  run_program("${exe}" "consumer")
+endforeach()
