@@ -129,3 +129,25 @@ scontrol show job "$array" | grep -q "JobState=COMPLETED"
 nice -n 10 "$retro" sweep "${sweep_args[@]}" -o "$T/one.csv" >/dev/null
 "$src/tests/scheduler/compare_tables.sh" "$T/out/sweep.csv" "$T/one.csv"
 echo "slurm: merged table of $shards array tasks equals the one-machine table ($(($(wc -l <"$T/one.csv") - 2)) rows)"
+
+# scancel part way (SIGTERM to the task: it stops after its running run, keeping its rows), then the same
+# submission again: the task resumes its table and the merge gives the one-machine table
+long_args=(--throws 10 --seed 6 --methods oracle,retro_paper)
+ids=$(RETRO="$retro" "$src/host_tools/cluster/submit-sweep.sh" 1 "$T/again" "${long_args[@]}")
+array=$(awk '{print $2}' <<<"$ids")
+merge=$(awk '{print $4}' <<<"$ids")
+rows() { [[ -f "$T/again/shard-0-of-1.csv" && $(grep -vc '^#' "$T/again/shard-0-of-1.csv") -gt 2 ]]; }
+wait_for 300 "two rows of the long sweep" rows
+scancel "$array"
+ended() { [[ $(state "$array") == CANCELLED || $(state "$array") == COMPLETED ]]; }
+wait_for 60 "the cancelled task to end" ended
+[[ $(state "$array") == CANCELLED ]] || { echo "the task ended before scancel: nothing was resumed"; exit 1; }
+kept=$(($(grep -vc '^#' "$T/again/shard-0-of-1.csv") - 1))
+grep -q "interrupted:" "$T/again"/retro-sweep-"$array"_0.log
+ids=$(RETRO="$retro" "$src/host_tools/cluster/submit-sweep.sh" 1 "$T/again" "${long_args[@]}")
+merge=$(awk '{print $4}' <<<"$ids")
+wait_for 600 "the merge job after the resubmission" merge_done
+grep -q "$kept of them from the resumed table" "$T/again"/retro-sweep-"$(awk '{print $2}' <<<"$ids")"_0.log
+nice -n 10 "$retro" sweep "${long_args[@]}" -o "$T/one_long.csv" >/dev/null
+"$src/tests/scheduler/compare_tables.sh" "$T/again/sweep.csv" "$T/one_long.csv"
+echo "slurm: a task cancelled after $kept rows and submitted again resumed to the one-machine table"
