@@ -5,12 +5,15 @@
 //   retro sweep --throws 100 --horizon 25,50,100 -o out/hz.csv              the planner's T (issue #7)
 //   retro sweep --throws 200 --jobs 2 --shard 0/2 -o a.csv   (and --shard 1/2 -o b.csv elsewhere)
 //   retro sweep merge a.csv b.csv -o all.csv
+//   retro sweep --throws 200 --resume -o out/sweep.csv     after Ctrl-C, scancel or a kill: run the rest
 //
 // The throws are exactly those of `retro sim --random N --seed S` (the same generator, in the same order,
 // run seed S + i for throw i). Every run builds its own world (arm model, planner, controller, plant), so
 // runs share no mutable state and a table does not depend on --jobs (apart from the measured compute
 // times). The planner's horizon T (planner.horizon_steps) takes the values the tools are built for
 // (kCatchHorizons); each is a parameter point, so every T has its own oracle rows and regret.
+// Rows are appended to the table as runs end (a kill loses no finished run), and the complete table is
+// rewritten in job order at the end; host_tools/cluster/ runs the shards on Slurm or GNU parallel.
 #include <CLI/CLI.hpp>
 
 #include <signal.h>
@@ -446,5 +449,5 @@ int run_sweep(int argc, char** argv) {
 
 }  // namespace
 
-RETRO_TOOL_COMMAND(sweep, "Monte Carlo over throws x methods x parameters -> CSV table (--jobs, --shard, merge)",
+RETRO_TOOL_COMMAND(sweep, "Monte Carlo over throws x methods x parameters -> CSV table (--jobs, --shard, --resume, merge)",
                    run_sweep)
