@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <thread>
 #include <cstdio>
 #include <map>
@@ -302,7 +303,8 @@ TEST(Progress, EveryLongCommandPrintsTheSameLineWithProgress) {
 
 // Nothing is lost: a sweep killed (SIGKILL, or SIGINT: a clean stop) part way keeps every finished row on
 // disk, and `--resume` runs only the missing jobs and gives the table of one uninterrupted run (the
-// compute-time columns aside); a torn last row is dropped; a table of another sweep is refused.
+// compute-time columns aside); a torn last row is dropped; a table of another sweep is refused, and so
+// is a second sweep on a table being written.
 class SweepResume : public ::testing::Test {
  protected:
   // 16 runs: enough that the sweep is still running when the second row is on disk
@@ -310,13 +312,15 @@ class SweepResume : public ::testing::Test {
   std::vector<std::string> args(const std::string& out) const {
     return {"sweep", "--throws", "8", "--seed", "13", "--methods", "oracle,retro_paper", "-o", out};
   }
-  // Starts the sweep, waits (bounded) until `rows` rows are on disk, sends `sig`; the wait status.
-  int interrupt(const std::string& out, std::size_t rows, int sig) {
+  // Starts the sweep, waits (bounded) until `rows` rows are on disk, runs `meanwhile`, sends `sig`; the
+  // wait status.
+  int interrupt(const std::string& out, std::size_t rows, int sig, const std::function<void()>& meanwhile = {}) {
     std::remove(out.c_str());
     const pid_t pid = spawn_tool(args(out), out + ".log");
     EXPECT_GT(pid, 0);
     for (int i = 0; i < 6000 && (!exists(out) || read_table(out).rows.size() < rows); ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (meanwhile) meanwhile();
     ::kill(pid, sig);
     int status = 0;
     ::waitpid(pid, &status, 0);
@@ -331,8 +335,14 @@ TEST_F(SweepResume, KilledAndInterruptedSweepsResumeToTheUninterruptedTable) {
   ASSERT_EQ(r.status, 0) << r.out;
   ASSERT_EQ(read_table(ref).rows.size(), 16u);
 
-  // SIGKILL after 2 rows: those rows (at least) are on disk, in a valid table
-  const int ks = interrupt(killed, 2, SIGKILL);
+  // SIGKILL after 2 rows: those rows (at least) are on disk, in a valid table; while it runs, a second
+  // sweep on the same table is refused (the table is locked) and changes nothing
+  const int ks = interrupt(killed, 2, SIGKILL, [&] {
+    const ToolRun second = run_tool(common_ + "--resume -o " + killed);
+    EXPECT_EQ(second.status, 1) << second.out;
+    EXPECT_NE(second.out.find(killed + ": another retro sweep is writing this table"), std::string::npos)
+        << second.out;
+  });
   ASSERT_TRUE(WIFSIGNALED(ks)) << "the sweep ended before it was killed";
   const std::size_t kept = read_table(killed).rows.size();
   EXPECT_GE(kept, 2u);

@@ -61,7 +61,9 @@ inline constexpr const char* kSweepParamsTag = "# retro-sweep/1";
 
 // Appends rows to an existing table as runs end: each row is one write() and is fdatasync'ed before
 // append() returns, so the file is a valid table at every moment and a killed sweep keeps every row it
-// reported. Failure modes: open and append return "<path>: <what>: <strerror>".
+// reported. open() takes an exclusive flock on the table for as long as it is open, so that two sweeps
+// never append to one table ("<path>: another retro sweep is writing this table"). Failure modes: open
+// and append return "<path>: <what>: <strerror>".
 class SweepTableAppender {
  public:
   SweepTableAppender() = default;
@@ -76,6 +78,9 @@ class SweepTableAppender {
   std::string path_;
   int fd_ = -1;
 };
+
+// True while a SweepTableAppender of another process (or this one) holds the table open.
+[[nodiscard]] bool sweep_table_in_use(const std::string& path);
 
 // A table whose last line has no '\n' (the machine stopped in the middle of a row) loses that line, so
 // that it reads and can be appended to. `dropped` says whether it did. Empty on success.

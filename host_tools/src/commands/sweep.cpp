@@ -329,6 +329,10 @@ int run_sweep(int argc, char** argv) {
   // the rows already in the table (--resume): each must be the job of this sweep it says it is
   std::vector<SweepRow> rows;
   std::vector<bool> have(total_jobs, false);
+  if (retro::tools::sweep_table_in_use(output)) {
+    std::fprintf(stderr, "retro sweep: -o: %s: another retro sweep is writing this table\n", output.c_str());
+    return 1;
+  }
   const bool resuming = resume && access(output.c_str(), F_OK) == 0;
   if (resuming) {
     bool dropped = false;
@@ -405,8 +409,7 @@ int run_sweep(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t ran = retro::tools::run_batch(batch, control);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  line.finish(ran);
-  table.close();
+  line.finish(ran);  // the table stays open (locked) until it is rewritten below
   if (!append_error.empty()) {
     std::fprintf(stderr, "retro sweep: -o: %s (the rows before it are kept; --resume runs the rest)\n",
                  append_error.c_str());

@@ -2,6 +2,7 @@
 #include "retro_tools/sweep_table.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -162,7 +163,21 @@ std::string SweepTableAppender::open(const std::string& path) {
   path_ = path;
   fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd_ < 0) return path + ": cannot open the sweep table to append: " + std::strerror(errno);
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    close();
+    return path + (e == EWOULDBLOCK ? ": another retro sweep is writing this table"
+                                    : ": cannot lock the sweep table: " + std::string(std::strerror(e)));
+  }
   return "";
+}
+
+bool sweep_table_in_use(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool busy = ::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+  ::close(fd);  // releases the probe's lock
+  return busy;
 }
 
 std::string SweepTableAppender::append(const SweepRow& row) {
