@@ -182,6 +182,11 @@ TEST(SweepCommand, SameTableForAnyJobsAndForMergedShards) {
   EXPECT_NE(r1.out.find("retro sweep: 9/9 runs"), std::string::npos) << r1.out;  // --progress without a TTY
   const ToolRun mr = run_tool("sweep merge " + s1 + " " + s0 + " -o " + m);
   ASSERT_EQ(mr.status, 0) << mr.out;
+  EXPECT_EQ(mr.out.find("of the sweep's"), std::string::npos) << mr.out;
+  // one shard alone: merged, with a word that the sweep's other jobs are missing
+  const ToolRun half = run_tool("sweep merge " + s0 + " -o " + tmp_path("sweep_half.csv"));
+  ASSERT_EQ(half.status, 0) << half.out;
+  EXPECT_NE(half.out.find("holds 9 of the sweep's 18 jobs"), std::string::npos) << half.out;
   EXPECT_EQ(read_table(a).rows.size(), 18u);
   EXPECT_EQ(read_table(s0).rows.size(), 9u);
   EXPECT_EQ(without_timing(a), without_timing(b));

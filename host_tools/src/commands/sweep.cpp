@@ -23,6 +23,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -173,6 +174,14 @@ int run_merge(const std::vector<std::string>& inputs, const std::string& output)
   }
   std::printf("wrote %s: %zu rows from %zu tables\n", output.c_str(), rows.size(), inputs.size());
   print_method_summary(rows);
+  // the parameters line knows how many jobs the whole sweep has: say when shards are missing or partial
+  const auto at = params.find("jobs=");
+  if (at != std::string::npos && (at == 0 || params[at - 1] == ' ')) {
+    const unsigned long long want = std::strtoull(params.c_str() + at + 5, nullptr, 10);
+    if (want != rows.size())
+      std::fprintf(stderr, "retro sweep merge: %s holds %zu of the sweep's %llu jobs (a shard missing or not "
+                   "finished? `retro sweep ... --resume` completes a shard)\n", output.c_str(), rows.size(), want);
+  }
   return 0;
 }
 
