@@ -1,6 +1,8 @@
 #pragma once
 // Runs the `retro` binary (RETRO_BIN) from the tests of tests/tools and collects its output.
+#include <fcntl.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -30,6 +32,25 @@ inline ToolRun run_tool(const std::string& args, bool drop_stderr = false) {
   return r;
 }
 
+// Starts `retro <args>` without waiting (stdout and stderr to `log`); the caller waits with waitpid.
+inline pid_t spawn_tool(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd >= 0) {
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+  }
+  std::vector<char*> argv;
+  std::string bin = RETRO_BIN;
+  argv.push_back(bin.data());
+  std::vector<std::string> copy = args;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(bin.c_str(), argv.data());
+  ::_exit(127);
+}
+
 inline std::string tmp_path(const std::string& name) { return ::testing::TempDir() + "retro_tools_" + name; }
 
 inline bool exists(const std::string& path) { return std::ifstream(path).good(); }
@@ -50,6 +71,14 @@ inline std::vector<std::string> lines_of(const std::string& text) {
   std::vector<std::string> out;
   std::istringstream in(text);
   for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+// The header and rows of a sweep table (its '#' parameters line aside).
+inline std::vector<std::string> table_lines(const std::string& path) {
+  std::vector<std::string> out;
+  for (auto& l : lines_of(read_file(path)))
+    if (l.empty() || l[0] != '#') out.push_back(std::move(l));
   return out;
 }
 
