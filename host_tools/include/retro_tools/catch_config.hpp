@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "retro/control/catching_controller.hpp"
 #include "retro/control/ddp_catch_planner.hpp"
@@ -50,6 +51,20 @@ struct CatchConfig {
 // "<source>:<line>:<column>: <field>: <problem>".
 [[nodiscard]] std::string parse_catch_config(const std::string& text, const std::string& source, CatchConfig& out);
 [[nodiscard]] std::string load_catch_config(const std::string& path, CatchConfig& out);
+
+// One key of the config schema as the reader itself describes it: `retro reference config` prints these,
+// so the reference page and the reader cannot disagree.
+struct ConfigKeyInfo {
+  std::string key;    // dotted path, e.g. "controller.kl_threshold"
+  std::string type;   // number, integer, boolean, string, "<N> numbers"
+  std::string unit;   // "" when dimensionless or a count
+  std::string range;  // accepted values: "[lo, hi]", "(lo, hi]", a list of choices, "any", "finite"
+  std::string value;  // the default (the built-in value)
+  std::string what;   // what the key sets
+};
+
+// Every key of the schema in reading order, with the built-in defaults. Never fails.
+[[nodiscard]] std::vector<ConfigKeyInfo> describe_catch_config();
 
 [[nodiscard]] std::optional<control::Method> parse_method(const std::string& name);
 
