@@ -62,12 +62,14 @@ class InstrumentedTask final : public hal::PeriodicTask {
  public:
   InstrumentedTask(hal::ControllerTask<Controller<T>>& inner, Controller<T>& c, sim::LockstepRunner& runner,
                    World<T>& world, const CatchConfig& cfg, std::vector<TraceRow>* trace)
-      : inner_(inner), c_(c), runner_(runner), world_(world), cfg_(cfg), trace_(trace) {}
+      : inner_(inner), c_(c), runner_(runner), world_(world), cfg_(cfg), trace_(trace) {
+    m_.tick_us.reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
+  }
 
   hal::TickOutcome tick(hal::Nanoseconds now) noexcept override {
     const auto outcome = inner_.tick(now);
     const double us = static_cast<double>(inner_.last_compute_ns()) * 1e-3;
-    tick_us_.push_back(us);
+    m_.tick_us.push_back(us);
     const sim::PlantState& ps = runner_.plant().state();
     const double t = hal::to_seconds(now);
     const auto& out = inner_.last_output();
@@ -76,7 +78,7 @@ class InstrumentedTask final : public hal::PeriodicTask {
       const double dt = cfg_.controller.control_period_s;
       const Eigen::Matrix<double, 7, 1> qdd = (out.qd_cmd - prev_qd_cmd_) / dt;
       if (c_.has_intercept() && t <= c_.intercept().time_s)
-        control_cost_ += dt * 0.5 * cfg_.planner.weights.acceleration * qdd.squaredNorm();
+        m_.control_cost += dt * 0.5 * cfg_.planner.weights.acceleration * qdd.squaredNorm();
     }
     prev_qd_cmd_ = out.qd_cmd;
     have_prev_ = true;
@@ -92,9 +94,9 @@ class InstrumentedTask final : public hal::PeriodicTask {
       double tau = vv > 0.0 ? -d.dot(v_rel) / vv : 0.0;
       tau = std::clamp(tau, 0.0, cfg_.controller.control_period_s);
       const double dmin = (d + tau * v_rel).norm();
-      if (dmin < miss_) {
-        miss_ = dmin;
-        rel_speed_ = v_rel.norm();
+      if (dmin < m_.miss_m) {
+        m_.miss_m = dmin;
+        m_.relative_speed_mps = v_rel.norm();
       }
       last_d_ = d;
       last_v_rel_ = v_rel;
@@ -104,7 +106,7 @@ class InstrumentedTask final : public hal::PeriodicTask {
       // at most 20 ms from the last flying tick) makes, so the miss distance measures the aim, not the radius.
       const double vv = last_v_rel_.squaredNorm();
       const double tau = vv > 0.0 ? std::clamp(-last_d_.dot(last_v_rel_) / vv, 0.0, 0.02) : 0.0;
-      miss_ = std::min(miss_, (last_d_ + tau * last_v_rel_).norm());
+      m_.miss_m = std::min(m_.miss_m, (last_d_ + tau * last_v_rel_).norm());
       was_flying_ = false;
     }
     // terminal cost at the controller's intercept time, on the measured state, against the truth
@@ -113,10 +115,8 @@ class InstrumentedTask final : public hal::PeriodicTask {
       Eigen::Matrix<double, 3, 7> J;
       model::tcp_position_jacobian(world_.arm, world_.data, ps.q, J);
       const Eigen::Vector3d e = world_.data.tcp_position - ps.ball_position_m;
-      Eigen::Vector3d v = cfg_.planner.hand_velocity_fraction * ps.ball_velocity_mps;
-      if (v.norm() > cfg_.planner.hand_speed_max_m_s) v *= cfg_.planner.hand_speed_max_m_s / v.norm();
-      const Eigen::Vector3d ev = J * ps.qd - v;
-      terminal_cost_ = 0.5 * cfg_.planner.weights.position * e.squaredNorm() +
+      const Eigen::Vector3d ev = J * ps.qd - control::wanted_hand_velocity(cfg_.planner, ps.ball_velocity_mps);
+      m_.terminal_cost = 0.5 * cfg_.planner.weights.position * e.squaredNorm() +
                        0.5 * cfg_.planner.weights.velocity * ev.squaredNorm();
     }
     if (trace_ != nullptr) {
@@ -142,14 +142,19 @@ class InstrumentedTask final : public hal::PeriodicTask {
   }
   void on_abort() noexcept override { inner_.on_abort(); }
 
-  std::vector<double> tick_us_;
-  double miss_ = std::numeric_limits<double>::infinity();
-  double rel_speed_ = 0;
-  double control_cost_ = 0;
-  double terminal_cost_ = 0;
-  bool terminal_done_ = false;
+  // What the run measured, read once it is over.
+  struct Measured {
+    std::vector<double> tick_us;                             // controller compute time of each tick, us
+    double miss_m = std::numeric_limits<double>::infinity();  // closest TCP-to-ball approach in flight
+    double relative_speed_mps = 0;                            // ball speed relative to the TCP there
+    double control_cost = 0;                                  // running acceleration cost up to the intercept
+    double terminal_cost = 0;                                 // terminal cost at the intercept time
+  };
+  [[nodiscard]] const Measured& measured() const noexcept { return m_; }
 
  private:
+  Measured m_;
+  bool terminal_done_ = false;
   hal::ControllerTask<Controller<T>>& inner_;
   Controller<T>& c_;
   sim::LockstepRunner& runner_;
@@ -233,7 +238,6 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   hal::ControllerTask<Controller<T>> task(*world.controller, arm, runner->ball_sensor(), runner->clock(), &steady_ns);
   InstrumentedTask<T> inst(task, *world.controller, *runner, world, cfg, trace);
   if (trace != nullptr) trace->reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
-  inst.tick_us_.reserve(static_cast<std::size_t>(cfg.duration_s / cfg.controller.control_period_s) + 16);
   sim::RunOptions opt;
   opt.duration_s = cfg.duration_s;
   opt.stop_on_catch = false;  // keep running: the controller retreats and finishes
@@ -270,21 +274,22 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
 #endif
 
   s.caught = rr.caught;
-  s.miss_distance_m = std::isfinite(inst.miss_) ? inst.miss_ : -1.0;
-  s.relative_speed_mps = inst.rel_speed_;
+  const auto& measured = inst.measured();
+  s.miss_distance_m = std::isfinite(measured.miss_m) ? measured.miss_m : -1.0;
+  s.relative_speed_mps = measured.relative_speed_mps;
   const auto& st = world.controller->stats();
   s.adjustments = st.adjustments;
   s.replans = st.replans;
   s.intercept_time_s = world.controller->has_intercept() ? world.controller->intercept().time_s : 0.0;
-  if (!inst.tick_us_.empty()) {
-    std::vector<double> v = inst.tick_us_;
+  if (!measured.tick_us.empty()) {
+    std::vector<double> v = measured.tick_us;
     std::sort(v.begin(), v.end());
     s.tick_us_median = v[v.size() / 2];
     s.tick_us_max = v.back();
     for (double x : v) s.compute_ms_total += x * 1e-3;
   }
-  s.control_cost = inst.control_cost_;
-  s.cost = inst.control_cost_ + inst.terminal_cost_;
+  s.control_cost = measured.control_cost;
+  s.cost = measured.control_cost + measured.terminal_cost;
   s.controller_state = control::to_string(world.controller->state());
   if (world.controller->state() == control::ControllerState::safe_stop) {
     s.status = std::string("safe_stop:") + control::to_string(world.controller->fault());

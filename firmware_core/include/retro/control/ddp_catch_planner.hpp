@@ -58,24 +58,35 @@ struct PlannerSettings {
   CatchCostWeights<S> weights{};
   ddp::Settings<S> ddp = default_catch_ddp_settings<S>();
   S hand_velocity_fraction = S(0.4);  // the hand moves with the ball at this fraction of its velocity
-  // m/s, cap on the wanted hand speed at the intercept: 0.1 under the Panda's 1.7 m/s Cartesian limit.
-  // 1.6 instead of 1.5 caught 963 instead of 936 of 1000 throws (RETRO; seed 1000; seed 3000: 952 /
-  // 933), most misses being too fast relative to the hand (docs/results.md). A target, not a limit: the
-  // joint limits are enforced downstream.
+  // m/s, cap on the wanted hand speed at the intercept: 0.1 under the Panda's 1.7 m/s Cartesian limit,
+  // as close to it as allowed because most misses are balls too fast relative to the hand (the sweep
+  // that compares caps: docs/howto-tuning.md). A target, not a limit: the joint limits are enforced downstream.
   S hand_speed_max_m_s = S(1.6);
   // eta, p_min, step scale, metric. The metric is Q_uu (the one-step Newton metric), not the paper's
   // R = l_uu: with R = l_uu the HJB law -R^-1 B^T dV/dx ignores the value curvature and overshoots by
-  // the ratio |f_u^T V_xx f_u| / |l_uu| (about 1e3 here); measured in tests/control (docs/controller.md).
+  // the ratio |f_u^T V_xx f_u| / |l_uu| (tests/control checks the overshoot; docs/retro_math.md).
   adjust::PaperSettings<S> paper = default_paper_settings<S>();
   // Step control of the sensitivity form (docs/retro_math.md section 7.3): the first-order step is tried
   // at 1, 1/2, .., 2^-(steps-1) of its length on the true cost under the posterior (one rollout and one
   // forward kinematics each) and the cheapest is taken, or none if none lowers the cost. 0: the plain
-  // step. 6 took the sensitivity form from 164 to 182 of 200 throws (docs/results.md).
+  // step (why: docs/retro_math.md section 7.3).
   int adjust_line_search_steps = 6;
   // The linearisation counts as stale (linearisation_stale(), the controller then re-linearises) after a
   // step shorter than this.
   S stale_below_step = S(0.25);
 };
+
+// The hand velocity a catch plan asks for at the intercept: hand_velocity_fraction of the ball's velocity
+// there, scaled down to hand_speed_max_m_s in norm. The planner's terminal target and every evaluation of
+// a run's terminal cost use this one rule. A non-finite ball velocity gives a non-finite result; the
+// planner then keeps its previous target.
+template <typename S>
+[[nodiscard]] inline Vec3<S> wanted_hand_velocity(const PlannerSettings<S>& settings, const Vec3<S>& ball_velocity) noexcept {
+  Vec3<S> v = settings.hand_velocity_fraction * ball_velocity;
+  const S n = v.norm();
+  if (n > settings.hand_speed_max_m_s && n > S(0)) v *= settings.hand_speed_max_m_s / n;
+  return v;
+}
 
 template <typename S, int T>
 class DdpCatchPlanner {
@@ -296,9 +307,7 @@ class DdpCatchPlanner {
 
   // The hand velocity the plan asks for at the intercept: a fraction of the ball's, capped.
   [[nodiscard]] Vec3<S> wanted_hand_velocity(const Intercept<S>& ic) const noexcept {
-    Vec3<S> v = settings_.hand_velocity_fraction * ic.velocity_m_s;
-    const S n = v.norm();
-    if (n > settings_.hand_speed_max_m_s && n > S(0)) v *= settings_.hand_speed_max_m_s / n;
+    const Vec3<S> v = control::wanted_hand_velocity(settings_, ic.velocity_m_s);
     return all_finite(v) ? v : problem_.hand_velocity_m_s;
   }
 
