@@ -24,12 +24,11 @@ inline void panda_weights(S running_weight, S terminal_weight, Nominal<S, NX, NU
   for (int t = 0; t <= T; ++t)
     n.target_weight[static_cast<std::size_t>(t)] = (t == T ? terminal_weight : running_weight) * Mat3<S>::Identity();
 }
-}  // namespace detail
 
-// Failure mode: invalid_input (the problem's parameters are not valid or the nominal is not finite);
-// then the coupling arrays are zero (no target term: any adjustment is zero).
-template <typename S, int T>
-AdjustStatus set_target_coupling(const ddp::PandaPaperProblem<S>& p, Nominal<S, 13, 7, T>& n) noexcept {
+// The start of every coupling: the coupling arrays zeroed (so that a failure leaves no target term), then
+// the problem's parameters and the nominal checked.
+template <typename Problem, typename S, int NX, int NU, int T>
+inline AdjustStatus clear_and_check(const Problem& p, Nominal<S, NX, NU, T>& n) noexcept {
   for (int t = 0; t <= T; ++t) {
     const auto i = static_cast<std::size_t>(t);
     n.task_point[i].setZero();
@@ -41,6 +40,16 @@ AdjustStatus set_target_coupling(const ddp::PandaPaperProblem<S>& p, Nominal<S, 
     const auto i = static_cast<std::size_t>(t);
     if (!all_finite(n.x_bar[i])) return AdjustStatus::invalid_input;
   }
+  return AdjustStatus::ok;
+}
+}  // namespace detail
+
+// Failure mode: invalid_input (the problem's parameters are not valid or the nominal is not finite);
+// then the coupling arrays are zero (no target term: any adjustment is zero).
+template <typename S, int T>
+AdjustStatus set_target_coupling(const ddp::PandaPaperProblem<S>& p, Nominal<S, 13, 7, T>& n) noexcept {
+  const AdjustStatus checked = detail::clear_and_check(p, n);
+  if (checked != AdjustStatus::ok) return checked;
   for (int t = 0; t <= T; ++t) {
     const auto i = static_cast<std::size_t>(t);
     n.task_point[i] = n.x_bar[i].template segment<3>(7) - n.x_bar[i].template tail<3>() + p.cost.target;
@@ -54,17 +63,8 @@ AdjustStatus set_target_coupling(const ddp::PandaPaperProblem<S>& p, Nominal<S, 
 template <typename S, int T>
 AdjustStatus set_target_coupling(const ddp::PandaTorqueProblem<S>& p, typename ddp::PandaTorqueProblem<S>::Data& d,
                                  Nominal<S, 14, 7, T>& n) noexcept {
-  for (int t = 0; t <= T; ++t) {
-    const auto i = static_cast<std::size_t>(t);
-    n.task_point[i].setZero();
-    n.task_jacobian[i].setZero();
-    n.target_weight[i].setZero();
-  }
-  if (!p.valid()) return AdjustStatus::invalid_input;
-  for (int t = 0; t <= T; ++t) {
-    const auto i = static_cast<std::size_t>(t);
-    if (!all_finite(n.x_bar[i])) return AdjustStatus::invalid_input;
-  }
+  const AdjustStatus checked = detail::clear_and_check(p, n);
+  if (checked != AdjustStatus::ok) return checked;
   for (int t = 0; t <= T; ++t) {
     const auto i = static_cast<std::size_t>(t);
     const model::JointVec<S> q = n.x_bar[i].template head<7>();

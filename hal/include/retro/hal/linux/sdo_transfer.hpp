@@ -30,6 +30,44 @@ enum class SdoResult : std::uint8_t {
   return "unknown";
 }
 
+namespace detail {
+// The frame that aborts a transfer with a CiA 301 abort code: `request` from the client, else from the server.
+inline bool encode_abort(std::uint8_t node, bool request, std::uint16_t index, std::uint8_t sub, std::uint32_t code,
+                         CanFrame& out) noexcept {
+  SdoFrame a{};
+  a.request = request;
+  a.command = SdoCommand::abort;
+  a.index = index;
+  a.subindex = sub;
+  a.abort_code = code;
+  return encode_sdo(node, a, out) == CodecStatus::ok;
+}
+// A segment frame with its toggle bit and no data yet.
+[[nodiscard]] inline SdoFrame segment_frame(bool request, SdoCommand command, bool toggle) noexcept {
+  SdoFrame s{};
+  s.request = request;
+  s.command = command;
+  s.toggle = toggle;
+  return s;
+}
+// Puts the next at most 7 bytes of buffer[offset, size) into segment s; returns how many.
+inline std::size_t fill_segment(const std::array<std::uint8_t, kSdoMaxBytes>& buffer, std::size_t offset,
+                                std::size_t size, SdoFrame& s) noexcept {
+  const std::size_t n = size - offset < 7 ? size - offset : 7;
+  s.data_len = static_cast<std::uint8_t>(n);
+  for (std::size_t i = 0; i < n; ++i) s.data[i] = buffer[offset + i];
+  return n;
+}
+// Appends a received segment's data to buffer[0, size). False, and nothing appended, when the value would
+// exceed kSdoMaxBytes (the caller aborts with out_of_memory).
+inline bool append_segment(const SdoFrame& s, std::array<std::uint8_t, kSdoMaxBytes>& buffer, std::size_t& size) noexcept {
+  if (size + s.data_len > kSdoMaxBytes) return false;
+  for (std::size_t i = 0; i < s.data_len; ++i) buffer[size + i] = s.data[i];
+  size += s.data_len;
+  return true;
+}
+}  // namespace detail
+
 // One client transfer at a time to one server node.
 //   start_download()/start_upload() -> frame to send in `out`; then for every frame received from
 //   the server call on_frame(); when it returns true, send `out`. poll(now) handles the timeout.
@@ -125,22 +163,11 @@ class SdoClient {
   bool fail(std::uint32_t code, CanFrame& out) noexcept {
     abort_code_ = code;
     result_ = SdoResult::aborted;
-    SdoFrame a{};
-    a.request = true;
-    a.command = SdoCommand::abort;
-    a.index = index_;
-    a.subindex = sub_;
-    a.abort_code = code;
-    return encode_sdo(node_, a, out) == CodecStatus::ok;
+    return detail::encode_abort(node_, true, index_, sub_, code, out);
   }
   bool next_download_segment(CanFrame& out) noexcept {
-    SdoFrame s{};
-    s.request = true;
-    s.command = SdoCommand::download_segment;
-    s.toggle = toggle_;
-    const std::size_t n = size_ - offset_ < 7 ? size_ - offset_ : 7;
-    s.data_len = static_cast<std::uint8_t>(n);
-    for (std::size_t i = 0; i < n; ++i) s.data[i] = buffer_[offset_ + i];
+    SdoFrame s = detail::segment_frame(true, SdoCommand::download_segment, toggle_);
+    const std::size_t n = detail::fill_segment(buffer_, offset_, size_, s);
     s.last = offset_ + n == size_;
     sent_ = n;
     return encode_sdo(node_, s, out) == CodecStatus::ok;
@@ -182,9 +209,7 @@ class SdoClient {
     }
     if (s.command != SdoCommand::upload_segment) return fail(sdo_abort::invalid_command, out);
     if (s.toggle != toggle_) return fail(sdo_abort::toggle_bit, out);
-    if (size_ + s.data_len > kSdoMaxBytes) return fail(sdo_abort::out_of_memory, out);
-    for (std::size_t i = 0; i < s.data_len; ++i) buffer_[size_ + i] = s.data[i];
-    size_ += s.data_len;
+    if (!detail::append_segment(s, buffer_, size_)) return fail(sdo_abort::out_of_memory, out);
     toggle_ = !toggle_;
     if (s.last) {
       segmented_upload_ = false;
@@ -195,11 +220,7 @@ class SdoClient {
     return request_upload_segment(out);
   }
   bool request_upload_segment(CanFrame& out) noexcept {
-    SdoFrame s{};
-    s.request = true;
-    s.command = SdoCommand::upload_segment;
-    s.toggle = toggle_;
-    return encode_sdo(node_, s, out) == CodecStatus::ok;
+    return encode_sdo(node_, detail::segment_frame(true, SdoCommand::upload_segment, toggle_), out) == CodecStatus::ok;
   }
 
   std::array<std::uint8_t, kSdoMaxBytes> buffer_{};
@@ -263,13 +284,8 @@ class SdoServer {
       case SdoCommand::download_segment: {
         if (state_ != State::downloading) return abort(sdo_abort::invalid_command, out);
         if (s.toggle != toggle_) return abort(sdo_abort::toggle_bit, out);
-        if (size_ + s.data_len > kSdoMaxBytes) return abort(sdo_abort::out_of_memory, out);
-        for (std::size_t i = 0; i < s.data_len; ++i) buffer_[size_ + i] = s.data[i];
-        size_ += s.data_len;
-        SdoFrame a{};
-        a.request = false;
-        a.command = SdoCommand::download_segment;
-        a.toggle = toggle_;
+        if (!detail::append_segment(s, buffer_, size_)) return abort(sdo_abort::out_of_memory, out);
+        const SdoFrame a = detail::segment_frame(false, SdoCommand::download_segment, toggle_);
         toggle_ = !toggle_;
         if (s.last) {
           state_ = State::idle;
@@ -306,15 +322,9 @@ class SdoServer {
       case SdoCommand::upload_segment: {
         if (state_ != State::uploading) return abort(sdo_abort::invalid_command, out);
         if (s.toggle != toggle_) return abort(sdo_abort::toggle_bit, out);
-        SdoFrame a{};
-        a.request = false;
-        a.command = SdoCommand::upload_segment;
-        a.toggle = toggle_;
+        SdoFrame a = detail::segment_frame(false, SdoCommand::upload_segment, toggle_);
         toggle_ = !toggle_;
-        const std::size_t n_seg = size_ - offset_ < 7 ? size_ - offset_ : 7;
-        a.data_len = static_cast<std::uint8_t>(n_seg);
-        for (std::size_t i = 0; i < n_seg; ++i) a.data[i] = buffer_[offset_ + i];
-        offset_ += n_seg;
+        offset_ += detail::fill_segment(buffer_, offset_, size_, a);
         a.last = offset_ >= size_;
         if (a.last) state_ = State::idle;
         return encode_sdo(node_, a, out) == CodecStatus::ok;
@@ -336,13 +346,7 @@ class SdoServer {
   }
   bool abort(std::uint32_t code, CanFrame& out) noexcept {
     state_ = State::idle;
-    SdoFrame a{};
-    a.request = false;
-    a.command = SdoCommand::abort;
-    a.index = index_;
-    a.subindex = sub_;
-    a.abort_code = code;
-    return encode_sdo(node_, a, out) == CodecStatus::ok;
+    return detail::encode_abort(node_, false, index_, sub_, code, out);
   }
   std::array<std::uint8_t, kSdoMaxBytes> buffer_{};
   std::size_t size_ = 0;
