@@ -1,7 +1,7 @@
 # The Sanitize build type: AddressSanitizer + UndefinedBehaviorSanitizer, any finding is fatal.
 # -O1 keeps the sanitizer suite fast enough for CI while leaving stack traces readable.
-# -g1 (line tables, no variable info) is all the sanitizers' symbolised stack traces need; it compiled
-# tests/adjust/test_adjust.cpp in 98 s instead of 135 s with -g (GCC 12, this 2-core machine).
+# -g1 (line tables, no variable info) is all the sanitizers' symbolised stack traces need, and it
+# compiles markedly faster than -g.
 # -Wno-maybe-uninitialized: GCC documents that the sanitizers' instrumentation makes this
 # flow-sensitive warning report false positives; at -O1 + ASan GCC 12 flags Eigen's own
 # product evaluators (AssignEvaluator.h:951, srcEvaluator). The Release build keeps the warning,

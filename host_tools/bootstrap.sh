@@ -71,10 +71,10 @@ NEXT
     timed packages install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
     mkdir -p build
     log "Release build"
-    # Benchmarks are run by hand (docs/performance.md) and never by ctest; building them was 190 s of CPU
-    # (bench_ddp alone 114 s, the last job of the build); a tree configured without this flag builds them.
+    # Benchmarks are run by hand (docs/performance.md) and never by ctest, so this tree does not build
+    # them (their build is a large share of the CPU time); a tree configured without this flag builds them.
     # The header check (every firmware_core header alone, -fno-exceptions -fno-rtti, strict warnings)
-    # runs in the sanitizer tree below, under clang: 79 s of CPU here, and a second compiler's warnings.
+    # runs once, in the sanitizer tree below, under clang: a second compiler's warnings for the same cost.
     # RETRO_BUILD_TESTS is set explicitly: the main job configures this same tree with tests off.
     # RETRO_REQUIRE_TEST_PACKAGES: a missing test package fails here instead of leaving tests out.
     configure build/release Release -DRETRO_BUILD_TESTS=ON -DRETRO_REQUIRE_TEST_PACKAGES=ON \
@@ -84,10 +84,9 @@ NEXT
     timed ctest ctest --test-dir build/release -j "$jobs" --output-on-failure --no-tests=error
     log "AddressSanitizer + UndefinedBehaviorSanitizer build"
     # The retro tool's own tests (labels tools, long) run in Release only, so the sanitizer tree does
-    # not build the tool: it was half of that tree's compile time (plan.cpp alone 298 s under ASan).
-    # Built with clang, not GCC: the same tree compiled in 388 s instead of 650 s on this 2-core machine
-    # (clang 14 against GCC 12, both -O1 + ASan/UBSan; docs/testing.md), and the code gets a second
-    # compiler's -Werror. Both compute the same bits (the fault campaign's Sanitize pin holds for both).
+    # not build the tool (about half of that tree's compile time).
+    # Built with clang, not GCC: clang compiles this tree markedly faster at -O1 + ASan/UBSan (the figures:
+    # docs/testing.md), and the code gets a second compiler's -Werror. Both compute the same bits (the fault campaign's Sanitize pin holds for both).
     # A tree configured earlier with another compiler is configured afresh (CMake cannot switch it).
     if [ -f build/sanitize/CMakeCache.txt ] && ! grep -q '^CMAKE_CXX_COMPILER:.*clang++' build/sanitize/CMakeCache.txt; then
       rm -rf build/sanitize
@@ -101,7 +100,7 @@ NEXT
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
     export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
     timed ctest ctest --test-dir build/sanitize -j "$jobs" --output-on-failure --no-tests=error -LE 'long|install|vm|embedded'
-    # ---- fuzzing (issue #10, docs/fuzzing.md) --------------------------------------------------------
+    # ---- fuzzing (docs/fuzzing.md) -----------------------------------------------------------------
     # The libFuzzer tree is clang's (tests/fuzz is a standalone CMake project); each target then runs
     # RETRO_FUZZ_SECONDS (default 15) from its committed corpus, $jobs at a time. A crash, leak, timeout or
     # invariant violation fails the command; the reproducer is in build/fuzz/artifacts/.

@@ -26,12 +26,11 @@ target_link_libraries(sim_hal
 target_compile_features(sim_hal PUBLIC cxx_std_20)
 retro_target_warnings(sim_hal)
 # The plant's own calls of the arm model (ABA and its derivatives for CVODE) are compiled without GCC's
-# basic-block (SLP) vectorizer. Found by bisecting with -fdbg-cnt=vect_slp (2026-12-13): one SLP
-# vectorization of a Vector3 construction inside model::aba<double> in this translation unit is what made
-# the Release (-O2) command stream differ from the sanitizer build's (-O1, where SLP does not run); with it
-# off here both builds give the same bits, so one pinned hash serves both (docs/conventions.md). The
-# controller's own code keeps SLP: compiling its translation unit without it changed no bit of the
-# reference run. Cost: measured on `retro sim --random 40` (docs/conventions.md).
+# basic-block (SLP) vectorizer: one SLP vectorization of a Vector3 construction inside
+# model::aba<double> in this translation unit makes the Release (-O2) command stream differ from the
+# sanitizer build's (-O1, where SLP does not run); with it off here both builds give the same bits, so one
+# pinned hash serves both (docs/conventions.md). The controller's own code keeps SLP: it does not change
+# a bit of the reference run.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(src/arm_dynamics.cpp PROPERTIES COMPILE_OPTIONS "-fno-tree-slp-vectorize")
 endif()

@@ -770,7 +770,7 @@ PlantStatus Plant::advance_to(double t_end) {
       // tiny step later (two events within CVODE's root tolerance, or one that grazes zero). CVODE cannot
       // continue from there, but a restart at the same (t, y) can: its first root check makes a function
       // that is zero at the start inactive until it leaves zero. Once per instant, so a real failure still
-      // fails. Seen on 1 of 240 runs (retro sweep --throws 60 --seed 2000 --kl-threshold 0.2, throw 32).
+      // fails.
       s.root_restart_t = s.t;
       s.need_reinit = true;
       continue;

@@ -37,7 +37,7 @@ if(TARGET retro)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_candump.cmake)
   set_tests_properties(candump_decodes_canopen_log candump_reports_bad_lines PROPERTIES LABELS "can;tools")
 endif()
-# The full simulated catch over CAN (issue #9): the catching controller of `retro sim` through the master,
+# The full simulated catch over CAN: the catching controller of `retro sim` through the master,
 # the in-memory bus and seven simulated drives on the plant, against the direct run (CSP and CST). It
 # links the tool's catch code (retro_tools_common); label long: CVODE runs, Release only.
 if(TARGET retro_tools_common AND TARGET sim_drives)

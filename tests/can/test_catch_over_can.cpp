@@ -1,4 +1,4 @@
-// Issue #9, the deployment HAL end to end: the full simulated catch over CAN. The catching controller of
+// The deployment HAL end to end: the full simulated catch over CAN. The catching controller of
 // `retro sim` drives the CANopen master (hal::CanopenMaster, run as CanopenCycleTask) over the in-memory
 // bus to seven simulated CiA 402 drives whose joints are the CVODE plant (retro::sim::CanLockstepArm), in
 // cyclic synchronous position (CSP) and torque (CST) mode, and each run is compared with the direct run of
@@ -32,9 +32,8 @@
 //    |M^-1(q)|_ij delta_j / kp_i along the path (a factor 2 for the model effects the linear argument
 //    leaves out). Asserted over the catch (up to the retreat); in the retreat joint 6's command runs at the
 //    controller's velocity limit after ~2.0 s in both runs (a saturated loop, outside the linear bound):
-//    printed, not asserted (measured up to 8e-3 rad there). Since the retreat became a quintic from the
-//    commanded state (2026-12-12) the CSP retreat also differs (1.3e-2 rad, the limiter's bang-bang
-//    chase of the reference), so CSP too is asserted up to the retreat.
+//    printed, not asserted. The CSP retreat (a quintic from the commanded state) differs too, through
+//    the limiter's bang-bang chase of the reference, so CSP too is asserted up to the retreat.
 //  * miss distance: |d miss| <= 3 max |d tcp| (the TCP positions and one tick of their motion, which the
 //    sub-tick closest approach uses).
 //

@@ -1,4 +1,4 @@
-// Robustness campaign (label long: 10^5 solves, issue #10): random targets (many unreachable or below the
+// Robustness campaign (label long: 10^5 solves): random targets (many unreachable or below the
 // floor, some NaN), random start configurations inside and outside the joint limits, random control
 // limits (box scale 0.1..1), random time steps (5..30 ms), two horizons (T = 5 and 20), both Panda forms.
 // Never NaN, always a status, always finite controls inside the (scaled) box.

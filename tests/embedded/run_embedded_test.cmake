@@ -7,14 +7,14 @@ set(DOUBLE_TOLERANCE 1e-12)
 # The float image runs the program in single precision; it is compared with the host's DOUBLE answer,
 # so this bounds the single-precision error of the whole chain (float epsilon is 1.2e-7).
 set(FLOAT_TOLERANCE 1e-4)
-# The sections added for issue #11: the Panda DDP (reference problem 1), the DDP-to-RETRO adapter on its
-# plan, and the catching controller.
+# The closed-loop sections: the Panda DDP (reference problem 1), the DDP-to-RETRO adapter on its plan,
+# and the catching controller.
 set(ISSUE11_KEYS "ddp_panda.,panda_adjust.,controller.")
 # The catching controller, double image: the plan starts after 9 planning ticks of a time-sliced DDP
 # (18 iterations, not converged), whose line-search and regularisation chain amplifies the last-bit
-# differences of newlib's and glibc's sin/cos (1e-16 in the TCP Jacobian) into the plan and the commands:
-# measured 8.15e-10 (controller.plan_u0[1], 2026-12-12, after the catch problem's terminal derivative
-# became closed-form; with its former 1e-6 central difference it was 4.2e-8). So controller.* values are
+# differences of newlib's and glibc's sin/cos (1e-16 in the TCP Jacobian) into the plan and the commands,
+# to about 1e-9 (the catch problem's terminal derivative is closed-form; a difference quotient would
+# amplify them further). So controller.* values are
 # checked to 1e-8 (its states, statuses and counts exactly); every other key, the Panda DDP and the
 # adapter included, to DOUBLE_TOLERANCE. docs/embedded.md, "Why not bit-exact".
 set(DOUBLE_CONTROLLER_TOLERANCE 1e-8)

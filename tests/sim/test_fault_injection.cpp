@@ -198,10 +198,9 @@ TEST_F(FaultCampaign, NoFaultCatches) {
 // command stream bit for bit, and its hash is pinned: ONE value for the Release build (GCC -O2) and the
 // sanitizer build (clang or GCC, -O1 + ASan/UBSan). The pin catches any numeric change anywhere in the
 // pipeline (model, DDP, belief, adjustment, controller, plant): when a change is meant, re-pin with the
-// value this test prints, and check the other build flavour gives it too. Until 2026-12-13 there were two
-// pins: one SLP vectorization in the plant's ABA (sim_hal/src/arm_dynamics.cpp) changed the Release bits;
-// that file is now compiled without SLP (sim_hal/CMakeLists.txt, docs/conventions.md), and the two
-// flavours agree. Other build types (Debug, RelWithDebInfo) are not pinned.
+// value this test prints, and check the other build flavour gives it too. One pin serves both because the
+// plant's ABA (sim_hal/src/arm_dynamics.cpp), where one SLP vectorization changes the Release bits, is
+// compiled without SLP (sim_hal/CMakeLists.txt, docs/conventions.md). Other build types (Debug, RelWithDebInfo) are not pinned.
 TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
   const Outcome a = campaign_->run(FaultWindow{});
   const Outcome b = campaign_->run(FaultWindow{});

@@ -175,8 +175,8 @@ TEST(SimEvents, CatchTimeMatchesBisectionAndBallRidesWithTcp) {
 // tolerance (about 100 u (|t| + |h|), 1e-14 s here). Expected for every run: each advance returns ok,
 // exactly one of the two events happens, at the closed-form time to 1e-6 s, and the ball ends caught or
 // landed accordingly. Not covered here: the cvRcheck2 restart in Plant::advance_to (a root function still
-// zero just after a root return). Both ball events re-initialise CVODE, which clears that condition; with
-// the restart disabled this test still passes (checked 2026-12-13).
+// zero just after a root return). Both ball events re-initialise CVODE, which clears that condition, so
+// this test passes with or without the restart.
 TEST(SimEvents, CatchAndFloorWithinTheRootToleranceEndInExactlyOneEvent) {
   auto model = retro::model::make_panda<double>();
   retro::model::ArmData<double> data;

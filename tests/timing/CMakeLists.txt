@@ -1,4 +1,4 @@
-# Worst-case timing harness (issue #10): `retro timing` runs and reports a sane structure (small N), the
+# Worst-case timing harness: `retro timing` runs and reports a sane structure (small N), the
 # harness reproduces `retro sim`'s run tick by tick, and a callgrind instruction-count bound on fixed
 # controller ticks. Timing itself is never asserted (docs/verification.md has the figures).
 # Labels: timing (listed first: with CMake 3.25's gtest_discover_tests only the first label of a list

@@ -1,4 +1,4 @@
-// Instruction counts of fixed controller ticks under callgrind (issue #10): repeatable on a noisy machine,
+// Instruction counts of fixed controller ticks under callgrind: repeatable on a noisy machine,
 // unlike time. `retro timing --probe` runs the default throw (default config, RETRO sensitivity form) twice;
 // in the second, deterministic, pass it toggles callgrind's collection around CatchingController::tick
 // (through ControllerTask's clock hook) for every planning tick and the first 8 adjusting ticks, and dumps
@@ -25,25 +25,11 @@
 
 namespace {
 
-// Recorded 2026-12-12 with the command above, build-timing (Release, GCC 12, -O2, RETRO_BENCH_NATIVE=OFF),
-// valgrind 3.19 (two runs gave identical counts, tick by tick): 31 planning ticks (ticks 165..195 of the
-// run; the first is the tick that begins the solve, 300,384 Ir), 8 adjusting ticks (ticks 205..405):
-//   the most expensive planning tick   5,543,104 Ir (tick 166, the first DDP slice)
-//   the most expensive adjusting tick    493,718 Ir (tick 405)
-//   all planning ticks together       155,872,569 Ir
-// Re-measured 22:50 UTC on the tree of then (with the concurrent fault-campaign changes to the controller):
-// 5,552,042 / 492,270 / 156,137,777 Ir, within 0.2 %; the bound was kept.
-// Re-recorded 2026-12-13 (build/release, same compiler and valgrind, by this test's own run): 3,123,049 /
-// 776,427 / 73,814,526 Ir. Planning fell with the changes since the 12th (among them the backward-pass
-// kernels, docs/ddp.md; not split further); the
-// adjusting tick grew 57 % with the sensitivity form's step control (up to 7 trial rollouts, each with a
-// forward kinematics, docs/retro_math.md 7.3) and the hand-velocity part of the target.
-// Re-measured 2026-12-13 after the sensitivity cache folds the backward sweep (sensitivity_form.hpp):
-// 3,126,109 / 757,829 / 74,724,675 Ir (planning +0.1 % / adjusting -2.4 % / total +1.2 %: the adjusting
-// tick is mostly the step control's rollouts; the fold moves work into prepare_sensitivity). Bound kept.
-// With the 1.6 m/s hand-speed cap the default throw's first plan takes 18 planning ticks, not 31:
-// 3,111,490 / 754,857 / 43,097,513 Ir. Bound kept (the total is far under it; a regression that brings
-// back the 31 ticks stays within it, which is what the per-tick bounds are for).
+// The recorded counts (Release, GCC 12, -O2, RETRO_BENCH_NATIVE=OFF, valgrind 3.19; two runs give
+// identical counts, tick by tick) of the most expensive planning tick and the most expensive of the first
+// 8 adjusting ticks of the default throw. The figures with the current code and their command:
+// docs/verification.md, "Instruction counts". A count far below its bound is fine: the bound is there to
+// catch growth (a regression that brings back more or dearer ticks).
 // Bound = measured x 1.2 (a change of the controller's work by more than 20 % fails here; then re-measure
 // with the command above, and say why in the commit).
 constexpr std::uint64_t kPlanningMeasured = 3'123'049;
@@ -128,8 +114,8 @@ TEST(TimingCallgrind, ControllerTickInstructionCountsStayBelowTheRecordedBound) 
 
 // The worst-case profiles (docs/verification.md, "10^6 controller ticks"): the ticks that the 10^6-tick
 // run `retro timing --throws 880 --seed 1` re-measured as its two dearest, probed alone with
-// `--probe --throws 880 --seed 1 --probe-throw I --probe-tick K`. Recorded 2026-12-13 (build/release,
-// GCC 12, valgrind 3.19; two runs identical):
+// `--probe --throws 880 --seed 1 --probe-throw I --probe-tick K`. Recorded with GCC 12 and valgrind 3.19
+// (two runs identical):
 //   planning  (throw 536: multi-run DDP, stiff; tick 186)                       3,552,410 Ir
 //   planning  (throw 536, tick 198: the dearest of its 34 planning and 15 adjusting ticks, all probed
 //             with --probe-throw 536 --probe-adjustments 50; the replay had picked tick 186)  4,551,673 Ir

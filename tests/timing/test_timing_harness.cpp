@@ -1,4 +1,4 @@
-// `retro timing` (issue #10): the harness runs and reports a sane structure on a few throws. Nothing here
+// `retro timing`: the harness runs and reports a sane structure on a few throws. Nothing here
 // looks at a time value beyond its structure (order statistics ordered, histograms summing to the counts):
 // timing is reported, never asserted (docs/verification.md).
 #include <gtest/gtest.h>

@@ -143,7 +143,7 @@ inline std::vector<CameraFrame> observe_flight(const FlightParams& f, const Thro
   std::normal_distribution<double> n01(0.0, 1.0);
   // Drawn z, y, x in separate statements: in Vector3d(n01(rng), n01(rng), n01(rng)) the argument order
   // is unspecified (GCC right to left, clang left to right), so each compiler drew other noise from the
-  // same seed. This is GCC's order, so every table measured with the GCC build is unchanged.
+  // same seed. This is GCC's order, so both compilers draw what the GCC build draws.
   const auto normal3 = [&]() {
     const double nz = n01(rng);
     const double ny = n01(rng);

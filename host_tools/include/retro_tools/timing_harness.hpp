@@ -1,5 +1,5 @@
 #pragma once
-// Worst-case timing harness of `retro timing` (issue #10): the real controller tick on the plant, timed
+// Worst-case timing harness of `retro timing`: the real controller tick on the plant, timed
 // per tick with a steady clock outside the firmware and binned per controller state.
 //
 // TimingRig runs one throw exactly as `retro sim` does (run_catch in catch_sim.cpp: same controller,

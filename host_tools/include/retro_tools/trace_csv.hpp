@@ -28,13 +28,13 @@ struct TraceRow {
   Eigen::Matrix<double, 7, 1> cmd = Eigen::Matrix<double, 7, 1>::Zero();    // sent: rad (position) or N m (torque)
 };
 
-// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), which traces written
-// before they existed lack.
+// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent). The reader accepts
+// traces without them.
 [[nodiscard]] std::vector<std::string> trace_columns(bool with_command);
 
 // CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);
-// ---- Replayable traces (retro replay, retro plot; issue #8) ----------------------------------------------
+// ---- Replayable traces (retro replay, retro plot) ---------------------------------------------------------
 // A trace may carry what is needed to re-run it: comment lines right after the CSV header line,
 //
 //   # retro-trace-meta/1
@@ -42,8 +42,8 @@ struct TraceRow {
 //   #scenario| <one line of the run's scenario YAML: name, seed, duration, ball, camera, integrator, the throw>
 //   #config| <one line of the --config YAML the run used (none: the built-in defaults)>
 //
-// The columns are unchanged, so readers that skip '#' lines (gnuplot, pandas comment='#') read old and
-// extended traces alike; read_trace_csv reads both (meta.present tells which).
+// The columns are the same with or without them, so readers that skip '#' lines (gnuplot, pandas
+// comment='#') read both; read_trace_csv reads both (meta.present tells which).
 struct TraceMeta {
   bool present = false;     // read_trace_csv: the trace carried the meta lines
   std::string method;       // control::to_string(method)
@@ -56,7 +56,7 @@ struct TraceMeta {
                                         control::Method method, const std::string& name, const std::string& config_text);
 // The meta comment lines (each ends with '\n'); write_trace_csv puts them right after the header line.
 void write_trace_meta(std::ostream& out, const TraceMeta& meta);
-// write_trace_csv with the meta lines (meta == nullptr: exactly the old format).
+// write_trace_csv with the meta lines (meta == nullptr: no meta lines).
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows,
                                           const TraceMeta* meta);
 // Reads a trace written by write_trace_csv (with or without meta; extra columns after max_kl are ignored).

@@ -3,7 +3,7 @@
 //   retro plot out/catch.csv -o out/catch.png      a trace of `retro sim --trace` (the `retro sim --plot` figure)
 //   retro plot out/sweep.csv -o out/sweep          a table of `retro sweep`: out/sweep-success.png,
 //                                                  out/sweep-compute.png, out/sweep-vs-<parameter>.png,
-//                                                  out/sweep-regret-vs-horizon.png (T swept, issue #7)
+//                                                  out/sweep-regret-vs-horizon.png (when T was swept)
 //
 // The kind of input is recognised from its header line. The trace figure is write_trace_plot's (the same
 // code as `retro sim --plot`). Every PNG is written to a temporary name and renamed.

@@ -2,7 +2,7 @@
 //
 //   retro sweep --throws 20 --seed 3 -o out/sweep.csv                     20 throws x the 5 methods
 //   retro sweep --throws 20 --kl-threshold 0.1,0.5,2 --methods retro,oracle -o out/kl.csv
-//   retro sweep --throws 100 --horizon 25,50,100 -o out/hz.csv              the planner's T (issue #7)
+//   retro sweep --throws 100 --horizon 25,50,100 -o out/hz.csv              the planner's T
 //   retro sweep --throws 200 --jobs 2 --shard 0/2 -o a.csv   (and --shard 1/2 -o b.csv elsewhere)
 //   retro sweep merge a.csv b.csv -o all.csv
 //

@@ -1,4 +1,4 @@
-// `retro timing`: worst-case timing of the control tick (issue #10).
+// `retro timing`: worst-case timing of the control tick.
 //
 //   retro timing --throws 400 --seed 1                 # worst-case inputs, per-state table + log histogram
 //   retro timing --inputs nominal --method retro       # the plant's throw distribution, one method

@@ -79,7 +79,7 @@ std::vector<TimingThrow> make_timing_throws(const CatchConfig& base, bool worst,
   const std::vector<Method>& methods = worst ? worst_methods : nominal_methods;
   // shift, burst and stiff set lambda = 0 (every frame reacts); hard keeps the config's lambda and its
   // triggers, with only the hard throws: the worst ticks of nominal runs come from the real trigger logic
-  // (a multi-run re-plan swap was the dearest tick measured), which lambda = 0 bypasses.
+  // (such as a multi-run re-plan swap), which lambda = 0 bypasses.
   static const char* const kProfiles[] = {"shift", "burst", "stiff", "hard"};
   constexpr std::size_t kProfileCount = std::size(kProfiles);
   for (int i = 0; i < throws; ++i) {

@@ -34,9 +34,8 @@ namespace retro::adjust {
 //   v_t  = f_x^T v_{t+1} + K^T P f_u^T v_{t+1} - H^T W d_t
 //        = (f_x + f_u P K)^T v_{t+1} - H^T W d_t = value_transition[t] v_{t+1} - H^T W d_t.
 // Why cached: they depend on the linearisation only, and the catching controller adjusts at every
-// tick between re-linearisations. Before, each adjustment did the two triangular solves and the
-// masking per step itself: 28.8 us at T = 100 (NX 13, NU 7); with the cache 15.0 us, for a
-// prepare_sensitivity of 140 us instead of 58 us (bench_adjust, docs/retro_math.md "Measured").
+// tick between re-linearisations, so an adjustment is two matrix-vector products per step instead of
+// two triangular solves and the masking (bench_adjust; figures in docs/results.md).
 // Memory: (NX^2 + NU NX) scalars per step.
 template <typename Scalar, int NX, int NU, int T>
 struct SensitivityCache {
@@ -79,9 +78,8 @@ AdjustStatus prepare_sensitivity(const Nominal<Scalar, NX, NU, T>& n, Sensitivit
     for (int i = 0; i < NU; ++i)  // exactly zero (not -0) for a clamped control
       if (n.u_free[t](i) == Scalar(0)) cache.feedforward_gain[t].row(i).setZero();
     closed_loop = n.f_x[t];
-    // lazyProduct: at 13..14 x 7 x 13..14 Eigen's default GEMM path costs more than the products themselves
-    // (prepare_sensitivity at T = 100: 268 us with it and per-column masked solves, 140 us with it lazy
-    // and this one matrix solve; lazy with per-column vector solves 200 us).
+    // lazyProduct: at 13..14 x 7 x 13..14 Eigen's default GEMM path costs more than the products
+    // themselves; one matrix solve for all columns beats per-column solves (bench_adjust).
     closed_loop.noalias() += n.f_u[t].lazyProduct(gain);
     cache.value_transition[t] = closed_loop.transpose();
     if (!all_finite(cache.value_transition[t]) || !all_finite(cache.feedforward_gain[t])) return AdjustStatus::invalid_input;

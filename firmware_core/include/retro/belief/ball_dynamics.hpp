@@ -347,8 +347,8 @@ inline void covariance_block_step(Scalar k, const LaneVec<Scalar, L>& v, Scalar 
   //   Ppp' = Ppp + b0 (Ppv + Pvp) + b0^2 Pvv + v y^T + y v^T + qpp_i I
   //   Ppv' = c0 Ppv + c0 b0 Pvv + (c0 b1 v) w^T + hm v^T + qpv_i I,   Pvp' = Ppv'^T
   //   Pvv' = c0^2 Pvv + z v^T + v z^T + qvv_i I
-  // One column j, with j a compile-time constant (the three calls below are what the loop over j was
-  // written out as: constant column indices).
+  // One column j, with j a compile-time constant (the three calls below write the loop over j out, so
+  // every column index is a constant).
   auto column = [&](auto j_constant) {
     constexpr int j = decltype(j_constant)::value;
     const V cvv = c0b0 * c.vv.col(j);

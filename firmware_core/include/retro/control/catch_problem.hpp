@@ -10,15 +10,14 @@
 // Why this form and not the paper's (q, tcp, target; u = qd): a velocity plan has unbounded
 // acceleration at every node, which the command limits (qdd, jerk) then distort at 1 kHz; with u = qdd
 // inside the box |u| <= qdd_max the plan is executable as it is. The target is a parameter of the cost
-// (not part of the state), exactly the setting of the RETRO sensitivity form. Written inside the
-// controller because the DDP engineer's Panda problems were not available when it was needed; it
-// uses only the arm model's forward kinematics and position Jacobian.
+// (not part of the state), exactly the setting of the RETRO sensitivity form. It uses only the arm
+// model's forward kinematics and position Jacobian.
 //
 // Derivatives: the dynamics are linear (constant f_x, f_u); the cost Hessians are Gauss-Newton; the
 // terminal velocity residual's q-derivative d(J(q) qd)/dq is the closed form of the revolute chain
-// (ddp::tcp_jacobian_times_vector_derivative, the torque problem's own). It replaced a central
-// difference (step 1e-6 rad) that turned last-bit differences of sin/cos between libms into 1e-10 in
-// the gradient, so the plans of the Cortex-M7 image and the host differed by 4e-8 (docs/embedded.md).
+// (ddp::tcp_jacobian_times_vector_derivative, the torque problem's own). Closed form, not a finite
+// difference: a difference quotient amplifies last-bit differences of sin/cos between libms, and the
+// plans of the Cortex-M7 image and of the host must agree (docs/embedded.md).
 #include <cstdint>
 
 #include "retro/core/finite.hpp"

@@ -565,10 +565,9 @@ class CatchingController {
   }
 
   // The retreat: a quintic to q_home that starts with the commanded position, velocity and acceleration
-  // (so the limiter never has to bend the reference at the start: a jump in the reference velocity made
-  // the jerk-limited command hunt, and in torque mode that hunting drove the inner law into the torque
-  // rate limit and a growing oscillation, 13 rad/s on 2 of 100 random throws, stopped by the encoder
-  // plausibility check) and ends at rest. Its duration is stretched so that a minimum-jerk move of the
+  // (so the limiter never has to bend the reference at the start: a jump in the reference velocity
+  // makes the jerk-limited command hunt, and in torque mode that hunting drives the inner law into the
+  // torque rate limit and a growing oscillation) and ends at rest. Its duration is stretched so that a minimum-jerk move of the
   // same distance d stays inside 90 % of the limits: peaks 1.875 d/D (speed), 5.7735 d/D^2
   // (acceleration), 60 d/D^3 (jerk).
   void begin_retreat(S now_s) noexcept {

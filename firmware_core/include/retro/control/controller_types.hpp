@@ -38,7 +38,7 @@ enum class ControllerState : std::uint8_t {
   return "unknown";
 }
 
-// The planning methods, all behind the same controller (issue 7).
+// The planning methods, all behind the same controller.
 enum class Method : std::uint8_t {
   oracle = 0,         // plans once toward the TRUE final intercept (given by the simulator), never re-plans
   multi_run_ddp,      // the paper's baseline: a cold DDP re-solve whenever KL > lambda
@@ -97,9 +97,8 @@ template <typename Scalar>
 struct ControllerSettings {
   Method method = Method::retro_sensitivity;
   // torque by default: the Panda's own 1 kHz interface (FCI) is torque, and the computed-torque law
-  // cancels the inertia that a drive position loop (no inertia feedforward) lags behind: on 100 random
-  // throws the median miss was 10.1 mm (torque) against 17.8 mm (position), 83 against 82 caught;
-  // docs/controller.md.
+  // cancels the inertia that a drive position loop (no inertia feedforward) lags behind, so the hand
+  // misses by less (the comparison and its command: docs/controller.md).
   CommandInterface command_interface = CommandInterface::torque;
   Scalar control_period_s = Scalar(0.001);  // s, the 1 kHz tick
   Vec<Scalar, 7> q_home = (Vec<Scalar, 7>() << Scalar(0), Scalar(-0.785398), Scalar(0), Scalar(-2.356194), Scalar(0),

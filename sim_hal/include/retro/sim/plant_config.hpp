@@ -51,8 +51,8 @@ enum class JacobianKind : std::uint8_t {
 };
 
 struct IntegratorConfig {
-  // Defaults chosen with tests/bench/sim (docs/plant.md): about 1 CVODE step per 1 ms control period
-  // with sensor noise in the loop; vs a 1e-11 reference over 1 s: q within ~1e-6 rad, ball within ~4e-5 m.
+  // Defaults chosen with tests/bench/sim for about one CVODE step per 1 ms control period with sensor
+  // noise in the loop, against a tight-tolerance reference (the accuracy and its command: docs/plant.md).
   double relative_tolerance = 1e-5;
   double absolute_tolerance = 1e-7;           // on positions: q (rad) and ball position (m)
   double absolute_tolerance_velocity = 1e-5;  // on velocities: qd (rad/s) and ball velocity (m/s)
@@ -66,7 +66,7 @@ struct IntegratorConfig {
   double max_step_s = 0.001;
   JacobianKind jacobian = JacobianKind::difference_quotient;
   // Newton iteration matrix I - gamma J: refactor when gamma changed by more than this fraction, and at
-  // least every newton_matrix_frequency steps (CVODE's defaults; 0.9 measured no better, docs/plant.md).
+  // least every newton_matrix_frequency steps (CVODE's defaults; docs/plant.md).
   double newton_matrix_max_delta_gamma = 0.3;
   long newton_matrix_frequency = 20;
 };
