@@ -26,7 +26,7 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
     set(CMAKE_BUILD_TYPE Fuzz CACHE STRING "" FORCE)  # no build-type flags: the options below are all
   endif()
   set(RETRO_FUZZ_ARCH_FLAGS "-mavx2;-mfma" CACHE STRING "Architecture flags (as RETRO_ARCH_FLAGS of the main tree)")
-  option(RETRO_FUZZ_CATCH_CONFIG "Build fuzz_catch_config (compiles the retro tool's catch_sim.cpp, ~40 s)" ON)
+  option(RETRO_FUZZ_CATCH_CONFIG "Build fuzz_catch_config (the retro tool's catch configuration parser)" ON)
   get_filename_component(RETRO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
   find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -85,17 +85,10 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   target_link_libraries(fuzz_scenario_parser PRIVATE fuzz_instrumented)
   retro_fuzz_target(fuzz_scenario SOURCES $<TARGET_OBJECTS:fuzz_scenario_parser> LIBS fuzz_sim_deps yaml-cpp)
   if(RETRO_FUZZ_CATCH_CONFIG)
-    # catch_sim.cpp instantiates the whole catching controller: at -O1 + ASan it took 76 s of CPU to
-    # compile here, at -O0 36 s (the long pole of this tree); the parser it holds is covered either way.
+    # The parser under test is catch_config.cpp, instrumented like every other target's code.
     retro_fuzz_target(fuzz_catch_config
-      SOURCES "${RETRO_ROOT}/host_tools/src/common/catch_sim.cpp" $<TARGET_OBJECTS:fuzz_scenario_parser>
-      LIBS fuzz_catch_deps fuzz_sim_deps yaml-cpp)
-    # The trace CSV writer/reader catch_sim.cpp refers to: linked, not under test.
-    add_library(fuzz_catch_deps STATIC "${RETRO_ROOT}/host_tools/src/common/trace_csv.cpp")
-    target_link_libraries(fuzz_catch_deps PRIVATE fuzz_base)
-    target_compile_options(fuzz_catch_deps PRIVATE -O0 -g0)
-    set_source_files_properties("${RETRO_ROOT}/host_tools/src/common/catch_sim.cpp" TARGET_DIRECTORY fuzz_catch_config
-                                PROPERTIES COMPILE_OPTIONS "-O0")
+      SOURCES "${RETRO_ROOT}/host_tools/src/common/catch_config.cpp" $<TARGET_OBJECTS:fuzz_scenario_parser>
+      LIBS fuzz_sim_deps yaml-cpp)
   endif()
   return()
 endif()
@@ -124,7 +117,7 @@ if(TARGET sim_hal)
   retro_fuzz_replay(fuzz_scenario LIBS retro::sim_hal)
 endif()
 if(TARGET retro_tools_common AND TARGET sim_hal)
-  # parse_catch_config is in the retro tool's shared library (host_tools/src/common/catch_sim.cpp).
+  # parse_catch_config is in the retro tool's shared library (host_tools/src/common/catch_config.cpp).
   retro_fuzz_replay(fuzz_catch_config LIBS retro_tools_common)
 endif()
 

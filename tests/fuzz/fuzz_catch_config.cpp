@@ -1,5 +1,5 @@
 // Fuzz target: the YAML catch configuration parser of the retro tool (parse_catch_config in
-// host_tools/src/common/catch_sim.cpp; the format is host_tools/configs/default.yaml).
+// host_tools/src/common/catch_config.cpp; the format is host_tools/configs/default.yaml).
 //
 // Input: YAML text (any bytes). Invariants besides ASan/UBSan and "never throws":
 //   * a rejected text returns "<source>:..." and leaves the configuration untouched;
@@ -15,7 +15,7 @@
 #include <string>
 
 #include "fuzz_support.hpp"
-#include "retro_tools/catch_sim.hpp"
+#include "retro_tools/catch_config.hpp"
 
 namespace {
 
