@@ -31,14 +31,19 @@ enum class SdoResult : std::uint8_t {
 }
 
 namespace detail {
-// The frame that aborts a transfer with a CiA 301 abort code: `request` from the client, else from the server.
+// A frame that names its object (index, subindex): `request` from the client, else from the server.
+[[nodiscard]] inline SdoFrame mux_frame(bool request, SdoCommand command, std::uint16_t index, std::uint8_t sub) noexcept {
+  SdoFrame s{};
+  s.request = request;
+  s.command = command;
+  s.index = index;
+  s.subindex = sub;
+  return s;
+}
+// The frame that aborts a transfer with a CiA 301 abort code.
 inline bool encode_abort(std::uint8_t node, bool request, std::uint16_t index, std::uint8_t sub, std::uint32_t code,
                          CanFrame& out) noexcept {
-  SdoFrame a{};
-  a.request = request;
-  a.command = SdoCommand::abort;
-  a.index = index;
-  a.subindex = sub;
+  SdoFrame a = mux_frame(request, SdoCommand::abort, index, sub);
   a.abort_code = code;
   return encode_sdo(node, a, out) == CodecStatus::ok;
 }
@@ -81,11 +86,7 @@ class SdoClient {
     download_ = true;
     for (std::size_t i = 0; i < n; ++i) buffer_[i] = bytes[i];
     size_ = n;
-    SdoFrame s{};
-    s.request = true;
-    s.command = SdoCommand::download_initiate;
-    s.index = index;
-    s.subindex = sub;
+    SdoFrame s = detail::mux_frame(true, SdoCommand::download_initiate, index, sub);
     s.size_indicated = true;
     if (n <= 4) {
       s.expedited = true;
@@ -101,12 +102,7 @@ class SdoClient {
     if (result_ == SdoResult::in_progress || !valid_node(node)) return false;
     begin(node, index, sub, now, timeout);
     download_ = false;
-    SdoFrame s{};
-    s.request = true;
-    s.command = SdoCommand::upload_initiate;
-    s.index = index;
-    s.subindex = sub;
-    return encode_sdo(node, s, out) == CodecStatus::ok;
+    return encode_sdo(node, detail::mux_frame(true, SdoCommand::upload_initiate, index, sub), out) == CodecStatus::ok;
   }
 
   // Feeds one received frame. Frames not from our server's SDO-tx COB-ID are ignored (false).
@@ -301,11 +297,7 @@ class SdoServer {
         state_ = State::idle;
         const std::uint32_t code = od.read(s.index, s.subindex, buffer_.data(), buffer_.size(), size_);
         if (code != 0) return abort(code, out);
-        SdoFrame a{};
-        a.request = false;
-        a.command = SdoCommand::upload_initiate;
-        a.index = index_;
-        a.subindex = sub_;
+        SdoFrame a = detail::mux_frame(false, SdoCommand::upload_initiate, index_, sub_);
         a.size_indicated = true;
         if (size_ <= 4 && size_ > 0) {
           a.expedited = true;
@@ -337,12 +329,7 @@ class SdoServer {
  private:
   enum class State : std::uint8_t { idle, downloading, uploading };
   bool answer_mux(SdoCommand cmd, CanFrame& out) noexcept {
-    SdoFrame a{};
-    a.request = false;
-    a.command = cmd;
-    a.index = index_;
-    a.subindex = sub_;
-    return encode_sdo(node_, a, out) == CodecStatus::ok;
+    return encode_sdo(node_, detail::mux_frame(false, cmd, index_, sub_), out) == CodecStatus::ok;
   }
   bool abort(std::uint32_t code, CanFrame& out) noexcept {
     state_ = State::idle;
