@@ -30,6 +30,18 @@ struct Adjustment {
     for (auto& v : delta_u) v.setZero();
     for (auto& v : delta_x) v.setZero();
   }
+  // The start of every adjustment: all zero, of form `f`, computed on the nominal's `revision`.
+  void begin(AdjustForm f, std::uint32_t revision) noexcept {
+    set_zero();
+    form = f;
+    plan_revision = revision;
+  }
+  // A failed adjustment: all zero (applying it leaves the nominal plan unchanged) with status `st`.
+  AdjustStatus fail(AdjustStatus st) noexcept {
+    set_zero();
+    status = st;
+    return st;
+  }
 };
 
 namespace detail {

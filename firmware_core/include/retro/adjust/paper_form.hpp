@@ -152,14 +152,8 @@ template <typename Scalar, int NX, int NU, int T>
 AdjustStatus paper_adjust(const Nominal<Scalar, NX, NU, T>& n, BeliefArg<Scalar, T> prior,
                           BeliefArg<Scalar, T> posterior, const PaperSettings<Scalar>& settings,
                           PaperWorkspace<Scalar, NX, NU, T>& ws, Adjustment<Scalar, NX, NU, T>& out) noexcept {
-  out.set_zero();
-  out.form = AdjustForm::paper;
-  out.plan_revision = n.plan_revision;
-  const auto fail = [&out](AdjustStatus st) noexcept {
-    out.set_zero();
-    out.status = st;
-    return st;
-  };
+  out.begin(AdjustForm::paper, n.plan_revision);
+  const auto fail = [&out](AdjustStatus st) noexcept { return out.fail(st); };
   if (!detail::paper_settings_valid(settings)) return fail(AdjustStatus::invalid_settings);
   // The nominal is not scanned here (O(T NX^2) checks would cost as much as the adjustment): a
   // non-finite entry propagates into dL, the gradients or delta_u, which are all checked.

@@ -101,14 +101,8 @@ AdjustStatus sensitivity_adjust_displacement(const Nominal<Scalar, NX, NU, T>& n
                                              const Vec<Scalar, NX>& terminal_gradient_change,
                                              SensitivityWorkspace<Scalar, NX, NU, T>& ws,
                                              Adjustment<Scalar, NX, NU, T>& out) noexcept {
-  out.set_zero();
-  out.form = AdjustForm::sensitivity;
-  out.plan_revision = n.plan_revision;
-  const auto fail = [&out](AdjustStatus st) noexcept {
-    out.set_zero();
-    out.status = st;
-    return st;
-  };
+  out.begin(AdjustForm::sensitivity, n.plan_revision);
+  const auto fail = [&out](AdjustStatus st) noexcept { return out.fail(st); };
   if (!cache.valid || cache.linearisation_revision != n.linearisation_revision) return fail(AdjustStatus::not_prepared);
   // The nominal was checked by prepare_sensitivity for this linearisation; the plan part (task points,
   // weights) enters only through v and delta_u, which are checked below.
