@@ -117,7 +117,7 @@ class InstrumentedTask final : public hal::PeriodicTask {
       const Eigen::Vector3d e = world_.data.tcp_position - ps.ball_position_m;
       const Eigen::Vector3d ev = J * ps.qd - control::wanted_hand_velocity(cfg_.planner, ps.ball_velocity_mps);
       m_.terminal_cost = 0.5 * cfg_.planner.weights.position * e.squaredNorm() +
-                       0.5 * cfg_.planner.weights.velocity * ev.squaredNorm();
+                         0.5 * cfg_.planner.weights.velocity * ev.squaredNorm();
     }
     if (trace_ != nullptr) {
       TraceRow r;
