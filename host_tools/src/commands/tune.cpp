@@ -38,22 +38,21 @@ struct Tunable {
   const char* key;  // the YAML path in the config
   double lo, hi;    // search box
   bool log_scale;
-  const char* unit;
   double (*get)(const CatchConfig&);
 };
 
 const Tunable kTunables[] = {
-    {"kl_threshold", "controller.kl_threshold", 0.02, 5.0, true, "nats",
+    {"kl_threshold", "controller.kl_threshold", 0.02, 5.0, true,
      [](const CatchConfig& c) { return c.controller.kl_threshold; }},
-    {"eta", "planner.retro_paper.eta", 0.05, 20.0, true, "cost units",
+    {"eta", "planner.retro_paper.eta", 0.05, 20.0, true,
      [](const CatchConfig& c) { return c.planner.paper.eta; }},
-    {"position_weight", "planner.weights.position", 2e3, 1e5, true, "1/m^2",
+    {"position_weight", "planner.weights.position", 2e3, 1e5, true,
      [](const CatchConfig& c) { return c.planner.weights.position; }},
-    {"velocity_weight", "planner.weights.velocity", 1.0, 200.0, true, "s^2/m^2",
+    {"velocity_weight", "planner.weights.velocity", 1.0, 200.0, true,
      [](const CatchConfig& c) { return c.planner.weights.velocity; }},
-    {"acceleration_weight", "planner.weights.acceleration", 2e-4, 2e-2, true, "-",
+    {"acceleration_weight", "planner.weights.acceleration", 2e-4, 2e-2, true,
      [](const CatchConfig& c) { return c.planner.weights.acceleration; }},
-    {"hand_velocity_fraction", "planner.hand_velocity_fraction", 0.0, 0.8, false, "-",
+    {"hand_velocity_fraction", "planner.hand_velocity_fraction", 0.0, 0.8, false,
      [](const CatchConfig& c) { return c.planner.hand_velocity_fraction; }},
 };
 
@@ -188,12 +187,19 @@ std::string best_yaml(const Search& s, const std::string& base_text, const std::
   return header + out.c_str() + "\n";
 }
 
+// The unit of a config key as the config schema states it ("-" when it has none).
+std::string unit_of(const std::string& key) {
+  for (const auto& k : retro::tools::describe_catch_config())
+    if (k.key == key) return k.unit.empty() ? "-" : k.unit;
+  return "-";
+}
+
 int run_tune(int argc, char** argv) {
   std::string names;
   for (const auto& t : kTunables) {
     char line[200];
     std::snprintf(line, sizeof line, "\n  %-22s %-30s [%g, %g]%s (%s)", t.name, t.key, t.lo, t.hi,
-                  t.log_scale ? " log" : "", t.unit);
+                  t.log_scale ? " log" : "", unit_of(t.key).c_str());
     names += line;
   }
   CLI::App app{"Derivative-free search (NLopt) over weights / RETRO parameters on a fixed seeded throw set;\n"

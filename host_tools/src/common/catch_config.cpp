@@ -305,7 +305,7 @@ void read_config(Section& top, CatchConfig& c) {
     d.number({"regularisation_max", "", "largest regularisation before the backward pass gives up"}, p.ddp.regularisation_max, 0.0, 1e30, true);
     d.finish();
     auto r = s.sub("retro_paper");
-    r.number({"eta", "", "temperature of the paper form: z = exp(-dV / eta)"}, p.paper.eta, 0.0, 1e12, true);
+    r.number({"eta", "cost units", "temperature of the paper form: z = exp(-dV / eta)"}, p.paper.eta, 0.0, 1e12, true);
     r.number({"p_min", "", "floor of the passive-dynamics entries p(o_t)"}, p.paper.p_min, 0.0, 1.0, true);
     r.number({"step_scale", "", "multiplies delta u (1: the paper)"}, p.paper.step_scale, -1e6, 1e6);
     std::string metric = p.paper.metric == adjust::ControlMetric::q_uu ? "q_uu" : "cost_hessian";
