@@ -26,11 +26,18 @@ struct TraceRow {
   double intercept_t_s = 0;
   double max_kl = 0;
   Eigen::Matrix<double, 7, 1> cmd = Eigen::Matrix<double, 7, 1>::Zero();    // sent: rad (position) or N m (torque)
+  // The covariance of the intercept point under the belief the plan in force was made or adjusted for
+  // (m^2, base frame; zero while there is no intercept). Traces without these columns read as zero.
+  Eigen::Matrix3d intercept_cov = Eigen::Matrix3d::Zero();
 };
 
-// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), which traces written
-// before they existed lack.
-[[nodiscard]] std::vector<std::string> trace_columns(bool with_command);
+// The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), with_covariance (only
+// with with_command) the intercept covariance's upper triangle icov_xx, icov_xy, icov_xz, icov_yy,
+// icov_yz, icov_zz. Older traces lack the later groups; the reader accepts each prefix.
+[[nodiscard]] std::vector<std::string> trace_columns(bool with_command, bool with_covariance = false);
+// The values of one row in the order of trace_columns(true, true) (integers as doubles), for writers of
+// other formats (the Python module's arrays, the 3D viewer) that must agree with the CSV.
+[[nodiscard]] std::vector<double> trace_row_values(const TraceRow& row);
 
 // CSV of the trace (header + rows), written to path.tmp then renamed. Empty on success, else the error.
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows);
@@ -59,7 +66,8 @@ void write_trace_meta(std::ostream& out, const TraceMeta& meta);
 // write_trace_csv with the meta lines (meta == nullptr: exactly the old format).
 [[nodiscard]] std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows,
                                           const TraceMeta* meta);
-// Reads a trace written by write_trace_csv (with or without meta; extra columns after max_kl are ignored).
+// Reads a trace written by write_trace_csv (with or without meta, with or without the command and covariance
+// columns; other extra columns are ignored).
 // Empty on success, else "<path>:<line>: <field>: <problem>"; `rows` / `meta` are only assigned on success.
 [[nodiscard]] std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows, TraceMeta& meta);
 // The configuration of a recorded run: the built-in defaults, then `config_text` (the recorded one unless the

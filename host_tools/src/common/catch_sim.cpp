@@ -134,6 +134,7 @@ class InstrumentedTask final : public hal::PeriodicTask {
       if (r.has_intercept) {
         r.intercept = c_.intercept().point_m;
         r.intercept_t_s = c_.intercept().time_s;
+        r.intercept_cov = c_.prior_belief()[T].covariance;
       }
       r.max_kl = c_.last_max_kl();
       trace_->push_back(r);

@@ -11,7 +11,7 @@
 
 namespace retro::tools {
 
-std::vector<std::string> trace_columns(bool with_command) {
+std::vector<std::string> trace_columns(bool with_command, bool with_covariance) {
   std::vector<std::string> c = {"t_s", "state", "tick_us"};
   for (int i = 1; i <= 7; ++i) c.push_back("q" + std::to_string(i));
   for (int i = 1; i <= 7; ++i) c.push_back("q_cmd" + std::to_string(i));
@@ -20,7 +20,35 @@ std::vector<std::string> trace_columns(bool with_command) {
     c.emplace_back(n);
   if (with_command)
     for (int i = 1; i <= 7; ++i) c.push_back("cmd" + std::to_string(i));
+  if (with_command && with_covariance)
+    for (const char* n : {"icov_xx", "icov_xy", "icov_xz", "icov_yy", "icov_yz", "icov_zz"}) c.emplace_back(n);
   return c;
+}
+
+namespace {
+// The upper triangle of a symmetric 3x3 in the order of the icov_* columns.
+constexpr int kCovRow[6] = {0, 0, 0, 1, 1, 2};
+constexpr int kCovCol[6] = {0, 1, 2, 1, 2, 2};
+}  // namespace
+
+std::vector<double> trace_row_values(const TraceRow& r) {
+  std::vector<double> v;
+  v.reserve(trace_columns(true, true).size());
+  v.push_back(r.t_s);
+  v.push_back(r.state);
+  v.push_back(r.tick_us);
+  for (int i = 0; i < 7; ++i) v.push_back(r.q(i));
+  for (int i = 0; i < 7; ++i) v.push_back(r.q_cmd(i));
+  for (int i = 0; i < 3; ++i) v.push_back(r.tcp(i));
+  for (int i = 0; i < 3; ++i) v.push_back(r.ball(i));
+  v.push_back(r.ball_phase);
+  v.push_back(r.has_intercept ? 1.0 : 0.0);
+  for (int i = 0; i < 3; ++i) v.push_back(r.intercept(i));
+  v.push_back(r.intercept_t_s);
+  v.push_back(r.max_kl);
+  for (int i = 0; i < 7; ++i) v.push_back(r.cmd(i));
+  for (int i = 0; i < 6; ++i) v.push_back(r.intercept_cov(kCovRow[i], kCovCol[i]));
+  return v;
 }
 
 namespace {
@@ -127,6 +155,12 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     if (names.size() >= with_cmd.size() && names[n_columns] == with_cmd[n_columns]) {
       columns = with_cmd;
       n_columns = columns.size();
+      // the covariance columns (added after cmd7)
+      const std::vector<std::string> with_cov = trace_columns(true, true);
+      if (names.size() >= with_cov.size() && names[n_columns] == with_cov[n_columns]) {
+        columns = with_cov;
+        n_columns = columns.size();
+      }
     }
   }
 
@@ -194,6 +228,10 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     r.intercept_t_s = v[k++];
     r.max_kl = v[k++];
     for (int i = 0; i < 7 && k < n_columns; ++i) r.cmd(i) = v[k++];
+    for (int i = 0; i < 6 && k < n_columns; ++i) {
+      r.intercept_cov(kCovRow[i], kCovCol[i]) = v[k];
+      r.intercept_cov(kCovCol[i], kCovRow[i]) = v[k++];
+    }
     rows.push_back(r);
   }
   if (meta.present) {
@@ -232,7 +270,7 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
   {
     std::ofstream f(tmp);
     if (!f) return path + ": cannot write the trace";
-    const std::vector<std::string> columns = trace_columns(true);
+    const std::vector<std::string> columns = trace_columns(true, true);
     for (std::size_t i = 0; i < columns.size(); ++i) f << (i == 0 ? "" : ",") << columns[i];
     f << '\n';
     if (meta != nullptr) write_trace_meta(f, *meta);  // trace_csv.cpp: comment lines, columns unchanged
@@ -242,18 +280,10 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
       f << ',' << buf;
     };
     for (const auto& r : rows) {
-      std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
-      f << buf << ',' << r.state;
-      num(r.tick_us);
-      for (int i = 0; i < 7; ++i) num(r.q(i));
-      for (int i = 0; i < 7; ++i) num(r.q_cmd(i));
-      for (int i = 0; i < 3; ++i) num(r.tcp(i));
-      for (int i = 0; i < 3; ++i) num(r.ball(i));
-      f << ',' << r.ball_phase << ',' << (r.has_intercept ? 1 : 0);
-      for (int i = 0; i < 3; ++i) num(r.intercept(i));
-      num(r.intercept_t_s);
-      num(r.max_kl);
-      for (int i = 0; i < 7; ++i) num(r.cmd(i));
+      const std::vector<double> v = trace_row_values(r);
+      std::snprintf(buf, sizeof buf, "%.6f", v[0]);  // t_s: microseconds, fixed (ticks are exact there)
+      f << buf;
+      for (std::size_t i = 1; i < v.size(); ++i) num(v[i]);  // integers print as integers under %.9g
       f << '\n';
     }
     if (!f) return path + ": write failed";
