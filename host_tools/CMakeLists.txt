@@ -26,6 +26,31 @@ foreach(opt sim_hal hal_linux sim_drives)  # sim_drives: `retro sim --over-can`
 endforeach()
 retro_target_warnings(retro_tools_common)
 
+# `retro view`: the replay page's own script, style and body (host_tools/viewer/) become string constants
+# of view_page.cpp; three.js itself is read when the page is written, from Debian's libjs-three (a run-time
+# dependency of `retro view` only: without it the command says which package to install).
+set(RETRO_VIEWER_HEADER "// Generated from host_tools/viewer/ by host_tools/CMakeLists.txt.\n#pragma once\n")
+foreach(part IN ITEMS "kViewerScript;replay.js" "kViewerStyle;page.css" "kViewerBody;page.html")
+  list(GET part 0 name)
+  list(GET part 1 file)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/viewer/${file}")
+  file(READ "${CMAKE_CURRENT_SOURCE_DIR}/viewer/${file}" text)
+  string(APPEND RETRO_VIEWER_HEADER "inline constexpr const char* ${name} = R\"retro_viewer(${text})retro_viewer\";\n")
+endforeach()
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/generated/viewer_script.hpp" CONTENT "${RETRO_VIEWER_HEADER}" @ONLY)
+target_include_directories(retro_tools_common PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/generated")
+find_path(RETRO_THREE_JS_DIR three.min.js PATHS /usr/share/javascript/three NO_DEFAULT_PATH
+          DOC "Directory of three.min.js and examples/js/controls/OrbitControls.js (Debian: libjs-three)")
+if(NOT RETRO_THREE_JS_DIR)
+  message(STATUS "retro view: three.js not found (Debian package libjs-three: apt-get install libjs-three); "
+                 "the command will say so when run")
+  set(retro_three_dir /usr/share/javascript/three)
+else()
+  set(retro_three_dir "${RETRO_THREE_JS_DIR}")
+endif()
+set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/src/common/view_page.cpp" APPEND PROPERTY COMPILE_DEFINITIONS
+             RETRO_THREE_JS_DIR="${retro_three_dir}")
+
 file(GLOB RETRO_TOOL_SOURCES CONFIGURE_DEPENDS
      "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cpp")

@@ -5,6 +5,7 @@
 //   retro sim --scenario throws.yaml --json     every throw of a scenario file, one JSON line each
 //   retro sim --random 20 --seed 3              20 randomized reachable throws (the plant's distribution)
 //   retro sim --plot out/catch.png --trace out/catch.csv
+//   retro sim --view out/catch.html             the traced throw as a 3D replay page (docs/viewer.md)
 //   retro sim --over-can                        the same catch through the CANopen master, an in-memory CAN bus
 //                                               and seven simulated CiA 402 drives on the plant (CSP or CST from
 //                                               controller.command_interface; docs/hal.md)
@@ -15,64 +16,21 @@
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "retro/sim/scenario.hpp"
-#include "retro/sim/sim_random.hpp"
+#include "retro_tools/catch_jobs.hpp"
 #include "retro_tools/catch_sim.hpp"
+#include "retro_tools/throw_summary_json.hpp"
 #include "retro_tools/trace_plot.hpp"
+#include "retro_tools/view_page.hpp"
 #include "retro_tools/command.hpp"
 
 namespace {
 
 using retro::tools::ThrowSummary;
-
-nlohmann::json to_json(const ThrowSummary& s) {
-  nlohmann::json j;
-  j["scenario"] = s.scenario;
-  j["method"] = s.method;
-  j["caught"] = s.caught;
-  j["miss_distance_m"] = s.miss_distance_m;
-  j["intercept_time_s"] = s.intercept_time_s;
-  j["adjustments"] = s.adjustments;
-  j["replans"] = s.replans;
-  j["tick_us_median"] = s.tick_us_median;
-  j["tick_us_max"] = s.tick_us_max;
-  j["compute_ms_total"] = s.compute_ms_total;
-  j["regret"] = s.regret ? nlohmann::json(*s.regret) : nlohmann::json(nullptr);
-  j["control_cost_difference"] =
-      s.control_cost_difference ? nlohmann::json(*s.control_cost_difference) : nlohmann::json(nullptr);
-  j["cost"] = s.cost;
-  j["control_cost"] = s.control_cost;
-  j["relative_speed_mps"] = s.relative_speed_mps;
-  j["controller_state"] = s.controller_state;
-  j["status"] = s.status;
-  if (s.can) {
-    const auto& c = *s.can;
-    j["can"] = {{"mode", c.mode},
-                {"transport", c.transport},
-                {"fd", c.fd},
-                {"operation_enabled", c.operation_enabled},
-                {"enabled_at_s", c.enabled_at_s},
-                {"cycles", c.cycles},
-                {"frames", c.frames},
-                {"payload_bytes", c.payload_bytes},
-                {"dropped", c.dropped},
-                {"timeouts", c.timeouts},
-                {"frames_per_cycle", c.frames_per_cycle},
-                {"bus_load", c.bus_load},
-                {"bus_load_worst", c.bus_load_worst},
-                {"trips", c.trips},
-                {"trip_reason", c.trip_reason},
-                {"limited_commands", c.limited_commands},
-                {"rejected_commands", c.rejected_commands},
-                {"missed_syncs", c.missed_syncs},
-                {"malformed_frames", c.malformed_frames}};
-  }
-  return j;
-}
 
 void print_human(const ThrowSummary& s) {
   std::printf("%-24s %-18s %-10s miss %6.1f mm  rel. speed %4.2f m/s  intercept %.3f s  adjustments %u  replans %u\n",
@@ -121,7 +79,7 @@ std::string read_text(const std::string& path) {
 
 int run_sim(int argc, char** argv) {
   CLI::App app{"Simulate catches on the CVODE plant with the catching controller", "retro sim"};
-  std::string config_path, scenario_path, trace_path, plot_path, method_name, can_interface;
+  std::string config_path, scenario_path, trace_path, plot_path, view_path, method_name, can_interface;
   bool json = false, regret = false, over_can = false, can_fd = false;
   int random_throws = 0;
   std::uint64_t seed = 0;
@@ -137,6 +95,7 @@ int run_sim(int argc, char** argv) {
   auto* seed_opt = app.add_option("--seed", seed, "run seed (default: the config's / the scenario's)");
   app.add_option("--trace", trace_path, "write a per-tick CSV trace of one throw (the first, or --trace-throw)");
   app.add_option("--plot", plot_path, "write a PNG plot of the traced throw (gnuplot)");
+  app.add_option("--view", view_path, "write a 3D replay page (HTML) of the traced throw (as retro view)");
   std::size_t trace_throw = 0;
   app.add_option("--trace-throw", trace_throw, "which throw --trace and --plot record (0-based index, default 0)");
   app.add_flag("--json", json, "print one JSON summary line per throw");
@@ -151,10 +110,6 @@ int run_sim(int argc, char** argv) {
                "with --over-can or --can-interface: the CAN FD PDO layout (one 16-byte TPDO per axis, BRS)");
   CLI11_PARSE(app, argc, argv);
   seed_given = seed_opt->count() > 0;
-  if (!scenario_path.empty() && random_throws > 0) {
-    std::fprintf(stderr, "retro sim: --scenario and --random exclude each other\n");
-    return 1;
-  }
 
   retro::tools::CatchConfig cfg = retro::tools::default_catch_config();
   if (!config_path.empty()) {
@@ -177,37 +132,17 @@ int run_sim(int argc, char** argv) {
     method = *m;
   }
 
-  struct Job {
-    std::string name;
-    retro::sim::BallThrow ball_throw;
-    std::uint64_t seed;
-  };
-  std::vector<Job> jobs;
-  if (!scenario_path.empty()) {
-    retro::sim::Scenario sc;
-    const std::string err = retro::sim::load_scenario(scenario_path, sc);
+  std::vector<retro::tools::CatchJob> jobs;
+  {
+    const std::string err = retro::tools::catch_jobs(scenario_path, random_throws,
+                                                     seed_given ? std::optional<std::uint64_t>(seed) : std::nullopt, cfg, jobs);
     if (!err.empty()) {
       std::fprintf(stderr, "retro sim: %s\n", err.c_str());
       return 1;
     }
-    cfg.sim = sc.apply(cfg.sim);
-    cfg.duration_s = sc.duration_s;
-    if (seed_given) sc.seed = seed;
-    for (std::size_t i = 0; i < sc.throws.size(); ++i)
-      jobs.push_back({sc.throws.size() > 1 ? sc.name + "#" + std::to_string(i) : sc.name, sc.throws[i],
-                      sc.run_seed(i)});
-  } else if (random_throws > 0) {
-    const std::uint64_t base = seed_given ? seed : cfg.seed;
-    retro::sim::SimRandom rng(base);
-    const retro::sim::ThrowDistribution dist;
-    for (int i = 0; i < random_throws; ++i)
-      jobs.push_back({"random#" + std::to_string(i), retro::sim::sample_throw(dist, cfg.sim.plant.ball, rng),
-                      base + static_cast<std::uint64_t>(i)});
-  } else {
-    jobs.push_back({"default", cfg.default_throw, seed_given ? seed : cfg.seed});
   }
 
-  if ((!trace_path.empty() || !plot_path.empty()) && trace_throw >= jobs.size()) {
+  if ((!trace_path.empty() || !plot_path.empty() || !view_path.empty()) && trace_throw >= jobs.size()) {
     std::fprintf(stderr, "retro sim: --trace-throw %zu: there are only %zu throws\n", trace_throw, jobs.size());
     return 2;
   }
@@ -215,7 +150,7 @@ int run_sim(int argc, char** argv) {
   int failures = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<retro::tools::TraceRow> trace;
-    const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty());
+    const bool want_trace = i == trace_throw && (!trace_path.empty() || !plot_path.empty() || !view_path.empty());
     retro::tools::ArmRoute route(!can_interface.empty() ? retro::tools::ArmBackend::socketcan
                                  : over_can || can_fd   ? retro::tools::ArmBackend::can
                                                         : retro::tools::ArmBackend::direct);
@@ -239,7 +174,7 @@ int run_sim(int argc, char** argv) {
     if (s.status.rfind("plant_failure", 0) == 0) ++failures;
     if (s.caught) ++caught;
     if (json) {
-      std::printf("%s\n", to_json(s).dump().c_str());
+      std::printf("%s\n", retro::tools::throw_summary_json(s).dump().c_str());
     } else if (jobs.size() == 1 && !s.can) {
       print_single(s);
     } else {
@@ -247,10 +182,10 @@ int run_sim(int argc, char** argv) {
     }
     std::fflush(stdout);
     if (want_trace) {
+      // with the meta lines that `retro replay` needs (the throw, seed, method, scenario, config text)
+      const retro::tools::TraceMeta meta = retro::tools::make_trace_meta(
+          cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name, read_text(config_path));
       if (!trace_path.empty()) {
-        // with the meta lines that `retro replay` needs (the throw, seed, method, scenario, config text)
-        const retro::tools::TraceMeta meta = retro::tools::make_trace_meta(
-            cfg, jobs[i].ball_throw, jobs[i].seed, method, jobs[i].name, read_text(config_path));
         const std::string err = retro::tools::write_trace_csv(trace_path, trace, &meta);
         if (!err.empty()) {
           std::fprintf(stderr, "retro sim: --trace: %s\n", err.c_str());
@@ -265,6 +200,14 @@ int run_sim(int argc, char** argv) {
           return 1;
         }
         if (!json) std::printf("  plot            %s\n", plot_path.c_str());
+      }
+      if (!view_path.empty()) {
+        const std::string err = retro::tools::write_view_page(view_path, trace, meta, {});
+        if (!err.empty()) {
+          std::fprintf(stderr, "retro sim: --view: %s\n", err.c_str());
+          return 1;
+        }
+        if (!json) std::printf("  3D replay       %s (open it in a browser)\n", view_path.c_str());
       }
     }
   }
