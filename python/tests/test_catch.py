@@ -1,0 +1,120 @@
+"""run_catch and read_trace against `retro sim --json --trace` for the same inputs."""
+import csv
+
+import numpy as np
+import pytest
+
+import retro
+from conftest import cli_json_lines, run_cli
+
+# measured compute times differ from run to run; everything else is deterministic
+WALL_CLOCK = {"tick_us_median", "tick_us_max", "compute_ms_total"}
+
+
+def read_csv_independently(path):
+    """The CLI's trace with the csv module (not retro's reader): header, rows as floats."""
+    with open(path, newline="") as f:
+        lines = [line for line in f if not line.startswith("#")]
+    reader = csv.reader(lines)
+    header = next(reader)
+    return header, np.array([[float(x) for x in row] for row in reader])
+
+
+@pytest.fixture(scope="module")
+def both(cli, scenario_file, tmp_path_factory):
+    d = tmp_path_factory.mktemp("catch")
+    cli_trace = d / "cli.csv"
+    r = run_cli(cli, "sim", "--scenario", scenario_file, "--method", "retro_sensitivity", "--json",
+                "--trace", cli_trace, "--trace-throw", 1)
+    cli_summaries = cli_json_lines(r.stdout)
+    py_summary, py_trace = retro.run_catch(scenario=scenario_file, method="retro_sensitivity", throw=1,
+                                           trace_path=d / "py.csv")
+    return cli_summaries, cli_trace, py_summary, py_trace, d / "py.csv"
+
+
+def test_summary_equals_cli(both):
+    cli_summaries, _, py, _, _ = both
+    assert len(cli_summaries) == 2
+    cli = cli_summaries[1]
+    assert set(py) == set(cli)
+    for key in cli:
+        if key not in WALL_CLOCK:
+            assert py[key] == cli[key], key
+    assert py["scenario"] == "two throws#1"
+
+
+def test_trace_equals_cli(both):
+    _, cli_trace, _, py_trace, _ = both
+    header, cli_values = read_csv_independently(cli_trace)
+    assert tuple(header) == retro.TRACE_COLUMNS == py_trace.columns
+    assert py_trace.values.shape == cli_values.shape
+    for i, name in enumerate(header):
+        if name == "tick_us":
+            continue
+        # the CSV prints %.9g (t_s: %.6f); the arrays are the full doubles
+        np.testing.assert_allclose(py_trace.values[:, i], cli_values[:, i], rtol=1e-8, atol=1e-6 if name == "t_s" else 1e-12,
+                                   err_msg=name)
+    assert py_trace.block("q", 7).shape == (len(py_trace), 7)
+    # the intercept covariance: symmetric positive semi-definite whenever there is an intercept
+    cov = py_trace.values[:, header.index("icov_xx"):header.index("icov_zz") + 1]
+    has = py_trace["has_intercept"] == 1
+    assert has.any()
+    assert (cov[has][:, [0, 3, 5]] > 0).all()
+
+
+def test_read_trace_reads_new_and_old_columns(both, tmp_path):
+    _, cli_trace, _, _, py_trace_path = both
+    t = retro.read_trace(cli_trace)
+    assert t.meta["present"] and t.meta["method"] == "retro_sensitivity"
+    header, cli_values = read_csv_independently(cli_trace)
+    np.testing.assert_array_equal(t["ball_x"], cli_values[:, header.index("ball_x")])
+    # a trace written before the covariance columns (ends at cmd7) still reads, covariance zero
+    old = tmp_path / "old.csv"
+    keep = header.index("cmd7") + 1
+    with open(cli_trace) as src, open(old, "w") as dst:
+        for line in src:
+            dst.write(line if line.startswith("#") else ",".join(line.rstrip("\n").split(",")[:keep]) + "\n")
+    o = retro.read_trace(old)
+    np.testing.assert_array_equal(o["q3"], t["q3"])
+    assert not o["icov_xx"].any()
+    # the Python-written trace equals the CLI's byte for byte apart from the measured tick times
+    _, py_values = read_csv_independently(py_trace_path)
+    tick = header.index("tick_us")
+    np.testing.assert_array_equal(np.delete(py_values, tick, 1), np.delete(cli_values, tick, 1))
+
+
+def test_default_throw_without_trace(cli):
+    r = run_cli(cli, "sim", "--json", "--method", "oracle", "--seed", "3")
+    cli = cli_json_lines(r.stdout)[0]
+    py, trace = retro.run_catch(method="oracle", seed=3, trace=False)
+    assert trace is None
+    assert {k: v for k, v in py.items() if k not in WALL_CLOCK} == {k: v for k, v in cli.items() if k not in WALL_CLOCK}
+
+
+def test_errors_carry_the_cli_message(cli, tmp_path, scenario_file):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller:\n  kl_threshold: -1\n")
+    r = run_cli(cli, "sim", "--config", bad, check=False)
+    assert r.returncode == 1
+    with pytest.raises(ValueError) as e:
+        retro.run_catch(config=bad)
+    assert r.stderr == f"retro sim: {e.value}\n"
+    with pytest.raises(ValueError) as e:
+        retro.run_catch(config_text="controller:\n  kl_threshold: -1\n")
+    assert "controller.kl_threshold" in str(e.value)
+    r = run_cli(cli, "sim", "--method", "nope", check=False)
+    with pytest.raises(ValueError) as e:
+        retro.run_catch(method="nope")
+    assert r.stderr == f"retro sim: {e.value}\n"
+    r = run_cli(cli, "sim", "--scenario", scenario_file, "--trace", tmp_path / "x.csv", "--trace-throw", 5, check=False)
+    with pytest.raises(ValueError) as e:
+        retro.run_catch(scenario=scenario_file, throw=5)
+    assert r.stderr == f"retro sim: {e.value}\n"
+    with pytest.raises(ValueError, match="missing.yaml"):
+        retro.run_catch(scenario=tmp_path / "missing.yaml")
+    with pytest.raises(ValueError, match="cannot open the trace file"):
+        retro.read_trace(tmp_path / "missing.csv")
+    garbage = tmp_path / "garbage.csv"
+    garbage.write_text("a,b,c\n1,2,3\n")
+    with pytest.raises(ValueError, match="header"):
+        retro.read_trace(garbage)
