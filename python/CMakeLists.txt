@@ -34,7 +34,9 @@ foreach(lib retro_tools_common hal hal_linux sim_hal sim_drives)
 endforeach()
 
 set(RETRO_PYTHON_BUILD_DIR "${CMAKE_CURRENT_BINARY_DIR}/retro")  # PYTHONPATH=<build>/python imports it
-pybind11_add_module(_retro MODULE src/retro_module.cpp)
+# NO_EXTRAS: no LTO and no hidden visibility, so the template code the module shares with the library
+# (Eigen, the model) is compiled exactly as there and a run gives the same bits as the `retro` command.
+pybind11_add_module(_retro MODULE NO_EXTRAS src/retro_module.cpp)
 target_link_libraries(_retro PRIVATE retro_tools_common)
 set_target_properties(_retro PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${RETRO_PYTHON_BUILD_DIR}")
 retro_target_warnings(_retro)

@@ -34,8 +34,8 @@
   var scene = new THREE.Scene();
   var camera = new THREE.PerspectiveCamera(40, W / H, 0.05, 50);
   camera.up.set(0, 0, 1);  // the robot base frame: z up
-  camera.position.set(1.6, -3.6, 1.9);
-  var target = new THREE.Vector3(1.3, 0.0, 0.6);
+  camera.position.set(1.2, -4.6, 1.6);
+  var target = new THREE.Vector3(1.3, 0.0, 0.85);
   camera.lookAt(target);
   var controls = new THREE.OrbitControls(camera, canvas);
   controls.target.copy(target);
@@ -78,7 +78,7 @@
 
   function polyline(points, color) {
     var g = new THREE.BufferGeometry();
-    g.addAttribute('position', new THREE.Float32BufferAttribute(points, 3));
+    g.setAttribute('position', new THREE.Float32BufferAttribute(points, 3));
     var line = new THREE.Line(g, new THREE.LineBasicMaterial({ color: color }));
     scene.add(line);
     return line;
@@ -133,8 +133,8 @@
               ic[3].toFixed(3) + ' s' : '   no intercept yet') +
         '   max KL ' + D.max_kl[idx].toPrecision(3);
     var ev = [];
-    for (var e = 0; e < D.events.length && ev.length < 24; ++e)
-      if (D.events[e].t <= D.t[idx]) ev.push(D.events[e].t.toFixed(3) + '  ' + D.events[e].text);
+    for (var e = 0; e < D.events.length && D.events[e].t <= D.t[idx]; ++e)
+      ev.push(D.events[e].t.toFixed(3) + '  ' + D.events[e].text);
     document.getElementById('events').textContent = ev.slice(-12).join('\n');
     document.getElementById('slider').value = String(Math.round(1000 * idx / Math.max(1, n - 1)));
   }

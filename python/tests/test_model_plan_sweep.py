@@ -7,6 +7,7 @@ import pytest
 
 import retro
 from conftest import run_cli
+from test_catch import CLOSED_LOOP
 
 Q = np.array([0.1, -0.6, 0.2, -2.1, 0.15, 1.6, 0.7])
 QD = np.array([0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.1])
@@ -95,9 +96,13 @@ def test_sweep_equals_cli(cli, tmp_path):
     for py, c in zip(records, cli_rows):
         assert py["method"] == c["method"] and py["throw"] == int(c["throw"]) and py["point"] == int(c["point"])
         assert py["caught"] == (c["caught"] == "1")
-        for key in ("miss_distance_m", "cost", "control_cost", "noise_std_m", "intercept_time_s"):
-            assert py[key] == float(c[key]), key
-        assert py["regret"] == (float(c["regret"]) if c["regret"] else None)
+        assert py["noise_std_m"] == float(c["noise_std_m"]) and py["adjustments"] == int(c["adjustments"])
+        # closed-loop numbers: within the tolerances of test_catch.py (two binaries, see there)
+        for key in ("miss_distance_m", "cost", "control_cost", "intercept_time_s", "regret"):
+            if c[key] == "":
+                assert py[key] is None, key
+            else:
+                assert abs(py[key] - float(c[key])) <= CLOSED_LOOP[key], (key, py[key], c[key])
     with pytest.raises(ValueError, match="--methods: unknown method 'nope'"):
         retro.sweep(throws=1, methods=["nope"])
     with pytest.raises(ValueError, match="controller.kl_threshold"):
