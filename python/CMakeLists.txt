@@ -51,17 +51,4 @@ set(RETRO_PYTHON_INSTALL_DIR "lib/python${Python_VERSION_MAJOR}.${Python_VERSION
 install(TARGETS _retro LIBRARY DESTINATION "${RETRO_PYTHON_INSTALL_DIR}/retro")
 install(FILES retro/__init__.py DESTINATION "${RETRO_PYTHON_INSTALL_DIR}/retro")
 
-if(RETRO_BUILD_TESTS)
-  include(RetroTestPackages)
-  execute_process(COMMAND "${Python_EXECUTABLE}" -c "import pytest, numpy" RESULT_VARIABLE retro_pytest_missing
-                  OUTPUT_QUIET ERROR_QUIET)
-  if(retro_pytest_missing)
-    retro_missing_test_package("python3-pytest python3-numpy" "the Python module's tests (python/tests)")
-  else()
-    add_test(NAME python_module
-             COMMAND "${Python_EXECUTABLE}" -m pytest -q -p no:cacheprovider "${CMAKE_CURRENT_SOURCE_DIR}/tests"
-             WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
-    set_tests_properties(python_module PROPERTIES LABELS "python;tools" TIMEOUT 300
-      ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};RETRO_CLI=$<TARGET_FILE:retro>;RETRO_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
-  endif()
-endif()
+# The tests (python/tests, pytest) are registered in tests/python/CMakeLists.txt.

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _retro
 
-__all__ = ["Trace", "run_catch", "read_trace", "view", "sweep", "model", "plan", "TRACE_COLUMNS", "METHODS"]
+__all__ = ["Trace", "run_catch", "read_trace", "view", "sweep", "model", "plan", "adjust", "TRACE_COLUMNS", "METHODS"]
 
 TRACE_COLUMNS = tuple(_retro.trace_columns())
 METHODS = ("oracle", "multi_run_ddp", "warm_start_mpc", "retro_paper", "retro_sensitivity")
@@ -121,4 +121,20 @@ def plan(target, horizon_s, form="paper", start=None, warm_from=None, steps=50):
     out = _retro.plan(form, target, float(horizon_s), start, warm_from, int(steps))
     out["controls"] = np.asarray(out["controls"])
     out["tcp_path"] = np.asarray(out["tcp_path"])
+    return out
+
+
+def adjust(target, shifted_target, horizon_s=0.6, ball_velocity=None, sigma_m=0.02, shifted_sigma_m=0.01, now_s=0.0,
+           method="retro_sensitivity", start=None, config=None, config_text=None):
+    """One catch plan and one RETRO adjustment: the controller's planner (T = 50, the config's planner
+    settings) plans from ``start`` (default: the home pose, at rest) to a prior belief N(target,
+    sigma_m^2 I) of the intercept point ``horizon_s`` ahead, then adjusts that plan in closed form
+    (method retro_sensitivity or retro_paper) at ``now_s`` for the posterior N(shifted_target,
+    shifted_sigma_m^2 I). Returns plan_status, adjust_status, step, tcp_path / tcp_path_adjusted ((T+1) x 3),
+    tcp_final / tcp_final_adjusted, controls / controls_adjusted (T x 7, rad/s^2)."""
+    out = _retro.adjust(target, shifted_target, ball_velocity, float(horizon_s), float(sigma_m),
+                        float(shifted_sigma_m), float(now_s), method, start, _str(config), config_text or "")
+    for key in ("tcp_path", "tcp_path_adjusted", "controls", "controls_adjusted", "tcp_final", "tcp_final_adjusted"):
+        if key in out:
+            out[key] = np.asarray(out[key])
     return out

@@ -17,12 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "retro/model/derivatives.hpp"
-#include "retro/model/dynamics.hpp"
-#include "retro/model/friction.hpp"
-#include "retro/model/kinematics.hpp"
-#include "retro/model/panda.hpp"
+#include "retro/model/arm_model.hpp"
+#include "retro_tools/arm_report.hpp"
 #include "retro_tools/batch_run.hpp"
+#include "retro_tools/catch_adjust.hpp"
 #include "retro_tools/catch_jobs.hpp"
 #include "retro_tools/catch_sim.hpp"
 #include "retro_tools/plan_solve.hpp"
@@ -263,48 +261,33 @@ py::dict arm_model(const py::object& q_obj, const py::object& qd_obj, const py::
   const JointVec<double> qd = qd_obj.is_none() ? JointVec<double>::Zero() : joints(qd_obj, "qd");
   const JointVec<double> tau = tau_obj.is_none() ? JointVec<double>::Zero() : joints(tau_obj, "tau");
   const JointVec<double> qdd_in = qdd_obj.is_none() ? JointVec<double>::Zero() : joints(qdd_obj, "qdd");
-  namespace m = retro::model;
-  const auto arm = m::make_panda<double>();
-  auto data = std::make_unique<m::ArmData<double>>();
-  retro::Mat<double, 6, kJoints> jac;
-  retro::Mat<double, kJoints, kJoints> mass, dtau_dq, dtau_dqd, dqdd_dq, dqdd_dqd, dqdd_dtau;
-  retro::Vec<double, 6> jdot_qd;
-  JointVec<double> g, c, qdd, tf, rnea_tau;
-  py::dict d;
-  const bool ok = m::tcp_jacobian(arm, *data, q, jac) == m::ModelStatus::ok;
-  if (!ok) throw std::runtime_error("the model rejected the input");
-  py::array_t<double> fp({m::kFrames, 3}), fr({m::kFrames, 3, 3});
-  for (int k = 0; k < m::kFrames; ++k)
+  retro::tools::ArmReport r;
+  if (!retro::tools::arm_report(q, qd, tau, qdd_in, r)) throw std::runtime_error("the model rejected the input");
+  constexpr int kFrames = retro::model::kFrames;
+  py::array_t<double> fp({kFrames, 3}), fr({kFrames, 3, 3});
+  for (int k = 0; k < kFrames; ++k)
     for (int i = 0; i < 3; ++i) {
-      fp.mutable_at(k, i) = data->frame_position[static_cast<std::size_t>(k)](i);
-      for (int j = 0; j < 3; ++j) fr.mutable_at(k, i, j) = data->frame_rotation[static_cast<std::size_t>(k)](i, j);
+      fp.mutable_at(k, i) = r.frame_position[static_cast<std::size_t>(k)](i);
+      for (int j = 0; j < 3; ++j) fr.mutable_at(k, i, j) = r.frame_rotation[static_cast<std::size_t>(k)](i, j);
     }
-  d["tcp_position"] = to_numpy(data->tcp_position);
-  d["tcp_rotation"] = to_numpy(data->tcp_rotation);
+  py::dict d;
+  d["tcp_position"] = to_numpy(r.tcp_position);
+  d["tcp_rotation"] = to_numpy(r.tcp_rotation);
   d["frame_positions"] = fp;
   d["frame_rotations"] = fr;
-  d["jacobian"] = to_numpy(jac);
-  if (m::tcp_jacobian_dot_times_qd(arm, *data, q, qd, jdot_qd) != m::ModelStatus::ok ||
-      m::crba(arm, *data, q, mass) != m::ModelStatus::ok || m::gravity_torque(arm, *data, q, g) != m::ModelStatus::ok ||
-      m::coriolis_torque(arm, *data, q, qd, c) != m::ModelStatus::ok ||
-      m::aba(arm, *data, q, qd, tau, qdd) != m::ModelStatus::ok ||
-      m::rnea(arm, *data, q, qd, qdd_in, rnea_tau) != m::ModelStatus::ok ||
-      m::friction_torque(arm, qd, tf) != m::ModelStatus::ok ||
-      m::rnea_derivatives(arm, *data, q, qd, qdd_in, dtau_dq, dtau_dqd) != m::ModelStatus::ok ||
-      m::aba_derivatives(arm, *data, q, qd, tau, dqdd_dq, dqdd_dqd, dqdd_dtau) != m::ModelStatus::ok)
-    throw std::runtime_error("the model rejected the input");
-  d["jacobian_dot_qd"] = to_numpy(jdot_qd);
-  d["mass_matrix"] = to_numpy(mass);
-  d["gravity"] = to_numpy(g);
-  d["coriolis"] = to_numpy(c);
-  d["qdd"] = to_numpy(qdd);
-  d["rnea_tau"] = to_numpy(rnea_tau);
-  d["friction"] = to_numpy(tf);
-  d["dtau_dq"] = to_numpy(dtau_dq);
-  d["dtau_dqd"] = to_numpy(dtau_dqd);
-  d["dqdd_dq"] = to_numpy(dqdd_dq);
-  d["dqdd_dqd"] = to_numpy(dqdd_dqd);
-  d["dqdd_dtau"] = to_numpy(dqdd_dtau);
+  d["jacobian"] = to_numpy(r.jacobian);
+  d["jacobian_dot_qd"] = to_numpy(r.jacobian_dot_qd);
+  d["mass_matrix"] = to_numpy(r.mass_matrix);
+  d["gravity"] = to_numpy(r.gravity);
+  d["coriolis"] = to_numpy(r.coriolis);
+  d["qdd"] = to_numpy(r.qdd);
+  d["rnea_tau"] = to_numpy(r.rnea_tau);
+  d["friction"] = to_numpy(r.friction);
+  d["dtau_dq"] = to_numpy(r.dtau_dq);
+  d["dtau_dqd"] = to_numpy(r.dtau_dqd);
+  d["dqdd_dq"] = to_numpy(r.dqdd_dq);
+  d["dqdd_dqd"] = to_numpy(r.dqdd_dqd);
+  d["dqdd_dtau"] = to_numpy(r.dqdd_dtau);
   return d;
 }
 
@@ -339,6 +322,35 @@ py::object plan(const std::string& form, const py::object& target, double horizo
   return json_to_python(out);
 }
 
+// adjust: one catch plan to a prior intercept belief and one RETRO adjustment for a shifted posterior.
+py::object adjust(const py::object& target, const py::object& shifted_target, const py::object& ball_velocity,
+                  double horizon_s, double sigma_m, double shifted_sigma_m, double now_s, const std::string& method,
+                  const py::object& start, const std::string& config_path, const std::string& config_text) {
+  const retro::tools::CatchConfig cfg = load_config(config_path, config_text);
+  retro::tools::CatchAdjustRequest r;
+  auto list = [](const py::object& o, std::size_t n, const char* name) {
+    return o.is_none() ? std::vector<double>{} : finite_vector(o, n, name);
+  };
+  r.target = finite_vector(target, 3, "target");
+  r.shifted_target = finite_vector(shifted_target, 3, "shifted_target");
+  r.ball_velocity = list(ball_velocity, 3, "ball_velocity");
+  r.from = list(start, 7, "start");
+  r.horizon_s = horizon_s;
+  r.sigma_m = sigma_m;
+  r.shifted_sigma_m = shifted_sigma_m;
+  r.now_s = now_s;
+  r.method = method;
+  nlohmann::json out;
+  std::string error;
+  int code = 0;
+  {
+    py::gil_scoped_release release;
+    code = retro::tools::plan_and_adjust(cfg, r, out, error);
+  }
+  if (code == 1) bad_input(error);
+  return json_to_python(out);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_retro, m) {
@@ -353,5 +365,8 @@ PYBIND11_MODULE(_retro, m) {
   m.def("model", &arm_model, py::arg("q"), py::arg("qd"), py::arg("tau"), py::arg("qdd"));
   m.def("plan", &plan, py::arg("form"), py::arg("target"), py::arg("horizon_s"), py::arg("start"),
         py::arg("warm_from"), py::arg("steps"));
+  m.def("adjust", &adjust, py::arg("target"), py::arg("shifted_target"), py::arg("ball_velocity"),
+        py::arg("horizon_s"), py::arg("sigma_m"), py::arg("shifted_sigma_m"), py::arg("now_s"), py::arg("method"),
+        py::arg("start"), py::arg("config_path"), py::arg("config_text"));
   m.def("trace_columns", [] { return retro::tools::trace_columns(true, true); });
 }

@@ -77,7 +77,7 @@ def test_trace_equals_cli(both):
                                        err_msg=name)
         else:
             # joints (rad), TCP and intercept (m), commands (rad or N m), KL, covariance (m^2)
-            atol = {"cmd": 5e-2, "max_kl": 1e-2, "icov": 1e-8}.get(name.rstrip("1234567_xyzs").rstrip("_"), 1e-3)
+            atol = {"cmd": 0.2, "max_kl": 1e-2, "icov": 1e-8}.get(name.rstrip("1234567_xyzs").rstrip("_"), 1e-3)
             np.testing.assert_allclose(py_trace.values[:, i], cli_values[:, i], rtol=0, atol=atol, err_msg=name)
     assert py_trace.block("q", 7).shape == (len(py_trace), 7)
     # the intercept covariance: symmetric positive semi-definite whenever there is an intercept

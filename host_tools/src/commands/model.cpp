@@ -13,10 +13,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "retro/model/dynamics.hpp"
-#include "retro/model/friction.hpp"
-#include "retro/model/kinematics.hpp"
-#include "retro/model/panda.hpp"
+#include "retro/model/arm_model.hpp"
+#include "retro_tools/arm_report.hpp"
 #include "retro_tools/command.hpp"
 
 namespace {
@@ -99,30 +97,20 @@ int run_model(int argc, char** argv) {
     std::fprintf(stderr, "retro model: %s\n", error.c_str());
     return 1;
   }
-  const auto model = retro::model::make_panda<double>();
-  auto data = std::make_unique<retro::model::ArmData<double>>();
-  retro::Mat<double, 6, kJoints> jac;
-  retro::Mat<double, kJoints, kJoints> mass;
-  JointVec<double> g, c, qdd, tf;
-  using retro::model::ModelStatus;
-  if (retro::model::tcp_jacobian(model, *data, q, jac) != ModelStatus::ok ||
-      retro::model::crba(model, *data, q, mass) != ModelStatus::ok ||
-      retro::model::gravity_torque(model, *data, q, g) != ModelStatus::ok ||
-      retro::model::coriolis_torque(model, *data, q, qd, c) != ModelStatus::ok ||
-      retro::model::aba(model, *data, q, qd, tau, qdd) != ModelStatus::ok ||
-      retro::model::friction_torque(model, qd, tf) != ModelStatus::ok) {
+  retro::tools::ArmReport r;
+  if (!retro::tools::arm_report(q, qd, tau, JointVec<double>::Zero(), r)) {
     std::fprintf(stderr, "retro model: the model rejected the input\n");
     return 2;
   }
   nlohmann::json out;
-  out["tcp_position"] = vec(data->tcp_position);
-  out["tcp_rotation"] = rows(data->tcp_rotation);
-  out["jacobian"] = rows(jac);
-  out["mass_matrix"] = rows(mass);
-  out["gravity"] = vec(g);
-  out["coriolis"] = vec(c);
-  out["qdd"] = vec(qdd);
-  out["friction"] = vec(tf);
+  out["tcp_position"] = vec(r.tcp_position);
+  out["tcp_rotation"] = rows(r.tcp_rotation);
+  out["jacobian"] = rows(r.jacobian);
+  out["mass_matrix"] = rows(r.mass_matrix);
+  out["gravity"] = vec(r.gravity);
+  out["coriolis"] = vec(r.coriolis);
+  out["qdd"] = vec(r.qdd);
+  out["friction"] = vec(r.friction);
   std::printf("%s\n", out.dump(2).c_str());
   return 0;
 }
