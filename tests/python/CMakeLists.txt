@@ -13,4 +13,4 @@ add_test(NAME python_module
          COMMAND "${Python_EXECUTABLE}" -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/python/tests"
          WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
 set_tests_properties(python_module PROPERTIES LABELS "python;tools" TIMEOUT 300
-  ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:_retro>/..;RETRO_CLI=$<TARGET_FILE:retro>;MPLBACKEND=Agg")
+  ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:_retro>/..;RETRO_CLI=$<TARGET_FILE:retro>;RETRO_BUILD_DIR=${PROJECT_BINARY_DIR};MPLBACKEND=Agg")
