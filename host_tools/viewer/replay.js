@@ -90,6 +90,30 @@
   }
   if (ballPath.length >= 6) polyline(ballPath, 0xff9070);
   polyline(tcpPath, 0x7aa0e0);
+  // the plan's predicted hand path: the latest plan at the shown time (D.plans is in time order)
+  var maxKnots = 1;
+  for (var pi = 0; pi < D.plans.length; ++pi) maxKnots = Math.max(maxKnots, D.plans[pi].p.length / 3);
+  var planGeom = new THREE.BufferGeometry();
+  var planPos = new THREE.Float32BufferAttribute(new Float32Array(3 * maxKnots), 3);
+  planGeom.setAttribute('position', planPos);
+  var planLine = new THREE.Line(planGeom, new THREE.LineDashedMaterial({ color: 0x8a2be2, dashSize: 0.02, gapSize: 0.015 }));
+  planLine.frustumCulled = false;
+  scene.add(planLine);
+  var shownPlan = -2;
+  function showPlan(t) {
+    var k = -1;
+    while (k + 1 < D.plans.length && D.plans[k + 1].t <= t) ++k;
+    if (k === shownPlan) return;
+    shownPlan = k;
+    planLine.visible = k >= 0;
+    if (k < 0) return;
+    var p = D.plans[k].p;
+    planPos.array.set(p);
+    planPos.needsUpdate = true;
+    planGeom.setDrawRange(0, p.length / 3);
+    planGeom.computeBoundingSphere();
+    planLine.computeLineDistances();
+  }
 
   var up = new THREE.Vector3(0, 1, 0);
   function placeLink(mesh, a, b) {
@@ -112,6 +136,7 @@
     }
     if (s.length === 3 * spheres.length)
       for (var k = 0; k < spheres.length; ++k) spheres[k].position.set(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
+    showPlan(D.t[idx]);
     var b = D.ball[idx];
     ball.position.set(b[0], b[1], b[2]);
     ball.visible = D.ball_phase[idx] >= 2;  // flying, caught or landed (held: not yet released)

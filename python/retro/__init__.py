@@ -17,11 +17,14 @@ METHODS = ("oracle", "multi_run_ddp", "warm_start_mpc", "retro_paper", "retro_se
 
 class Trace:
     """The per-tick trace of a catch: ``values`` is an (N, C) float array in the order of ``columns``
-    (the CSV columns of ``retro sim --trace``); ``trace["q1"]`` is one column. ``frame()`` gives a pandas
-    DataFrame when pandas is importable."""
+    (the CSV columns of ``retro sim --trace``); ``trace["q1"]`` is one column. ``plans`` holds the plan's
+    predicted hand path (the CSV's "#plan|" lines) each time the plan in force changed, as (t_s, (K, 3)
+    array). ``frame()`` gives a pandas DataFrame when pandas is importable."""
 
-    def __init__(self, values, meta=None):
+    def __init__(self, values, meta=None, plans=None):
         self.values = np.asarray(values)
+        # the plan's predicted hand path each time the plan in force changed: [(t_s, (T+1, 3) array)]
+        self.plans = list(plans or [])
         self.columns = TRACE_COLUMNS
         self.meta = meta or {}
         self._index = {name: i for i, name in enumerate(self.columns)}
@@ -65,16 +68,16 @@ def run_catch(scenario=None, config=None, config_text=None, method=None, seed=No
     Returns (summary, trace): summary is the dict of ``retro sim --json`` (same keys and values), trace a
     Trace (None with trace=False). trace_path / view_path also write the CSV trace / the 3D replay page.
     """
-    summary, values = _retro.run_catch(_str(scenario), _str(config), config_text or "", method or "",
-                                       seed, int(throw), bool(trace), _str(trace_path), _str(view_path))
-    return summary, (Trace(values, {"method": summary["method"], "scenario": summary["scenario"]})
+    summary, values, plans = _retro.run_catch(_str(scenario), _str(config), config_text or "", method or "",
+                                              seed, int(throw), bool(trace), _str(trace_path), _str(view_path))
+    return summary, (Trace(values, {"method": summary["method"], "scenario": summary["scenario"]}, plans)
                      if values is not None else None)
 
 
 def read_trace(path):
     """A trace CSV written by ``retro sim --trace`` (old and new column sets) as a Trace with its meta."""
-    values, meta = _retro.read_trace(str(path))
-    return Trace(values, meta)
+    values, meta, plans = _retro.read_trace(str(path))
+    return Trace(values, meta, plans)
 
 
 def view(trace_path, output, stride=10, title=""):

@@ -113,6 +113,19 @@ py::array_t<double> trace_array(const std::vector<retro::tools::TraceRow>& rows)
   return a;
 }
 
+// The plan paths of the rows that carry one (TraceRow::plan_tcp): [(t_s, (K, 3) array)].
+py::list plan_paths(const std::vector<retro::tools::TraceRow>& rows) {
+  py::list out;
+  for (const auto& r : rows) {
+    if (r.plan_tcp.empty()) continue;
+    py::array_t<double> a({static_cast<py::ssize_t>(r.plan_tcp.size()), static_cast<py::ssize_t>(3)});
+    for (std::size_t k = 0; k < r.plan_tcp.size(); ++k)
+      for (int i = 0; i < 3; ++i) a.mutable_at(static_cast<py::ssize_t>(k), i) = r.plan_tcp[k](i);
+    out.append(py::make_tuple(r.t_s, a));
+  }
+  return out;
+}
+
 py::dict meta_dict(const retro::tools::TraceMeta& m) {
   py::dict d;
   d["present"] = m.present;
@@ -164,14 +177,15 @@ py::tuple run_catch(const std::string& scenario_path, const std::string& config_
         throw std::runtime_error("--view: " + err);
   }
   py::object arr = want_trace ? py::object(trace_array(trace)) : py::object(py::none());
-  return py::make_tuple(json_to_python(retro::tools::throw_summary_json(s)), arr);
+  py::object plans = want_trace ? py::object(plan_paths(trace)) : py::object(py::none());
+  return py::make_tuple(json_to_python(retro::tools::throw_summary_json(s)), arr, plans);
 }
 
 py::tuple read_trace(const std::string& path) {
   std::vector<retro::tools::TraceRow> rows;
   retro::tools::TraceMeta meta;
   if (const std::string err = retro::tools::read_trace_csv(path, rows, meta); !err.empty()) bad_input(err);
-  return py::make_tuple(trace_array(rows), meta_dict(meta));
+  return py::make_tuple(trace_array(rows), meta_dict(meta), plan_paths(rows));
 }
 
 void view(const std::string& trace_path, const std::string& output, int stride, const std::string& title) {

@@ -144,3 +144,23 @@ def test_errors_carry_the_cli_message(cli, tmp_path, scenario_file):
     garbage.write_text("a,b,c\n1,2,3\n")
     with pytest.raises(ValueError, match="header"):
         retro.read_trace(garbage)
+
+
+def test_plan_paths(both, tmp_path):
+    """The plan's hand path: the CSV's "#plan|" lines (parsed here) equal Trace.plans, each path ends near
+    the intercept point in force then, and a trace without the lines reads with no plans."""
+    _, cli_trace, _, py_trace, _ = both
+    lines = [line.split()[1:] for line in open(cli_trace) if line.startswith("#plan| ")]
+    assert len(lines) >= 2  # the first plan and at least one adjustment
+    t = retro.read_trace(cli_trace)
+    assert len(t.plans) == len(lines)
+    for (ts, path), fields in zip(t.plans, lines):
+        assert ts == float(fields[0])
+        np.testing.assert_array_equal(path, np.array([float(x) for x in fields[1:]]).reshape(-1, 3))
+        row = int(np.argmin(np.abs(t["t_s"] - ts)))
+        intercept = np.array([t["intercept_x"][row], t["intercept_y"][row], t["intercept_z"][row]])
+        assert path.shape == (51, 3) and np.linalg.norm(path[-1] - intercept) < 0.05
+    assert len(py_trace.plans) >= 2 and py_trace.plans[0][1].shape == (51, 3)
+    stripped = tmp_path / "no_plans.csv"
+    stripped.write_text("".join(line for line in open(cli_trace) if not line.startswith("#plan| ")))
+    assert retro.read_trace(stripped).plans == []

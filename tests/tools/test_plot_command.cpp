@@ -150,7 +150,7 @@ TEST(PlotCommand, MalformedInputNamesFileLineAndField) {
   expect_error(edit(first_data + 3, 24, "7"), at + "has_intercept: expected an integer in [0, 1], got '7'");
   expect_error(edit(1, 3, "joint1"), bad + ":1: header: expected column 'q1' (column 4), got 'joint1'");
   expect_error("t_s,state,tick_us\n", bad + ":1: header: missing column 'q1'");
-  expect_error(lines[0] + "\n0.001,1,2\n", bad + ":2: row: expected 37 fields, got 3");
+  expect_error(lines[0] + "\n0.001,1,2\n", bad + ":2: row: expected 43 fields, got 3");
   expect_error("time,x\n1,2\n", bad + ":1: header: neither a trace");
   expect_error("", bad + ":1: header: empty file");
   // the meta lines: an unknown method, and a bad field of the embedded scenario at its line in the file

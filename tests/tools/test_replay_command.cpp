@@ -166,7 +166,7 @@ TEST(ReplayCommand, MalformedTracesNameFileLineAndField) {
   expect_error(text_of(e), bad + ":" + std::to_string(t.first_data + 11) + ": t_s: expected a number, got '0.01x'");
   e = t;
   e.lines[t.first_data + 5] = "0.005,1";
-  expect_error(text_of(e), bad + ":" + std::to_string(t.first_data + 6) + ": row: expected 37 fields, got 2");
+  expect_error(text_of(e), bad + ":" + std::to_string(t.first_data + 6) + ": row: expected 43 fields, got 2");
   // an unknown meta line, a scenario with two throws
   e = t;
   e.lines.insert(e.lines.begin() + 3, "# seed: 5");

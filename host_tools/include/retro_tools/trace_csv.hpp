@@ -29,6 +29,11 @@ struct TraceRow {
   // The covariance of the intercept point under the belief the plan in force was made or adjusted for
   // (m^2, base frame; zero while there is no intercept). Traces without these columns read as zero.
   Eigen::Matrix3d intercept_cov = Eigen::Matrix3d::Zero();
+  // The plan's predicted hand path: the TCP (m) at each knot of the plan in force, set on the rows where
+  // that plan changed (a new plan, a re-plan or an adjustment) and empty elsewhere. Written as comment
+  // lines "#plan| <t_s> x0 y0 z0 x1 ..." in the comment block before the rows (so every line after it is
+  // a row), the columns unchanged; readers that skip '#' lines are unaffected.
+  std::vector<Eigen::Vector3d> plan_tcp;
 };
 
 // The trace CSV's columns in order; with_command adds cmd1..cmd7 (the value sent), with_covariance (only

@@ -137,7 +137,19 @@ class InstrumentedTask final : public hal::PeriodicTask {
         r.intercept_cov = c_.prior_belief()[T].covariance;
       }
       r.max_kl = c_.last_max_kl();
-      trace_->push_back(r);
+      // the plan's predicted hand path, on the ticks where the plan in force changed
+      const auto& plan = c_.plan();
+      if (plan.valid && (plan.t0_s != plan_t0_ || plan.dt_s != plan_dt_ || plan.x.back() != plan_end_)) {
+        plan_t0_ = plan.t0_s;
+        plan_dt_ = plan.dt_s;
+        plan_end_ = plan.x.back();
+        for (const auto& x : plan.x) {
+          const Eigen::Matrix<double, 7, 1> qk = x.template head<7>();
+          (void)model::forward_kinematics(world_.arm, world_.data, qk);
+          r.plan_tcp.push_back(world_.data.tcp_position);
+        }
+      }
+      trace_->push_back(std::move(r));
     }
     return outcome;
   }
@@ -162,6 +174,10 @@ class InstrumentedTask final : public hal::PeriodicTask {
   Eigen::Vector3d last_d_ = Eigen::Vector3d::Zero();      // ball - TCP at the last flying tick, m
   Eigen::Vector3d last_v_rel_ = Eigen::Vector3d::Zero();  // ball velocity relative to the TCP there, m/s
   bool was_flying_ = false;
+  // the plan last recorded in the trace (its start, spacing and final state identify it)
+  double plan_t0_ = -1;
+  double plan_dt_ = -1;
+  typename Controller<T>::PlanT::X plan_end_ = Controller<T>::PlanT::X::Zero();
 };
 
 }  // namespace

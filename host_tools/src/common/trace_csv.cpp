@@ -1,5 +1,6 @@
 // The trace CSV: its columns, writer, reader and the meta comment lines (see retro_tools/trace_csv.hpp).
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -57,6 +58,7 @@ constexpr const char* kMetaTag = "# retro-trace-meta/1";
 constexpr const char* kMethodKey = "# method: ";
 constexpr const char* kScenarioPrefix = "#scenario| ";
 constexpr const char* kConfigPrefix = "#config| ";
+constexpr const char* kPlanPrefix = "#plan| ";
 
 
 std::vector<std::string> split_commas(const std::string& line) {
@@ -164,6 +166,12 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     }
   }
 
+  struct PlanLine {
+    double t_s;
+    int line;
+    std::vector<Eigen::Vector3d> path;
+  };
+  std::vector<PlanLine> plans;
   TraceMeta meta;
   std::string scenario_text;
   int scenario_first_line = 0;
@@ -173,6 +181,17 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     if (line[0] == '#') {
+      if (starts_with(line, kPlanPrefix)) {  // a plan's hand path (TraceRow::plan_tcp of the row at its time)
+        std::istringstream in(line.substr(std::string(kPlanPrefix).size()));
+        std::vector<double> xyz;
+        for (double x; in >> x;) xyz.push_back(x);
+        if (!in.eof() || xyz.size() < 4 || (xyz.size() - 1) % 3 != 0)
+          return at(line_no, "plan") + "expected the time and x y z triples";
+        PlanLine p{xyz[0], line_no, {}};
+        for (std::size_t i = 1; i + 2 < xyz.size(); i += 3) p.path.emplace_back(xyz[i], xyz[i + 1], xyz[i + 2]);
+        plans.push_back(std::move(p));
+        continue;
+      }
       if (line == kMetaTag) {
         meta.present = true;
       } else if (!meta.present) {
@@ -234,6 +253,14 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     }
     rows.push_back(r);
   }
+  // each plan line belongs to the row of its time (rows and plan lines are in time order)
+  std::size_t row = 0;
+  for (auto& p : plans) {
+    while (row < rows.size() && rows[row].t_s < p.t_s - 1e-6) ++row;
+    if (row == rows.size() || std::abs(rows[row].t_s - p.t_s) > 1e-6)
+      return at(p.line, "plan") + "no row at its time " + std::to_string(p.t_s);
+    rows[row].plan_tcp = std::move(p.path);
+  }
   if (meta.present) {
     if (meta.method.empty()) return at(line_no, "method") + "missing in the meta lines";
     if (scenario_text.empty()) return at(line_no, "scenario") + "missing in the meta lines";
@@ -275,6 +302,18 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
     f << '\n';
     if (meta != nullptr) write_trace_meta(f, *meta);  // trace_csv.cpp: comment lines, columns unchanged
     char buf[64];
+    // the plans' hand paths, before the rows, so that every line after the comment block is a row
+    for (const auto& r : rows) {
+      if (r.plan_tcp.empty()) continue;
+      std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
+      f << kPlanPrefix << buf;
+      for (const auto& p : r.plan_tcp)
+        for (int i = 0; i < 3; ++i) {
+          std::snprintf(buf, sizeof buf, " %.6g", p(i));  // micrometres: finer than any plot shows
+          f << buf;
+        }
+      f << '\n';
+    }
     auto num = [&](double x) {
       std::snprintf(buf, sizeof buf, "%.9g", x);
       f << ',' << buf;

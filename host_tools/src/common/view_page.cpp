@@ -133,6 +133,16 @@ nlohmann::json page_data(const std::vector<TraceRow>& rows, const TraceMeta& met
   d["intercept"] = intercept;
   d["max_kl"] = kl;
 
+  // the plan's predicted hand path each time the plan in force changed (all rows, not only the sampled)
+  nlohmann::json plans = nlohmann::json::array();
+  for (const TraceRow& r : rows) {
+    if (r.plan_tcp.empty()) continue;
+    nlohmann::json p = nlohmann::json::array();
+    for (const auto& x : r.plan_tcp) push3(p, x);
+    plans.push_back({{"t", r4(r.t_s)}, {"p", p}});
+  }
+  d["plans"] = plans;
+
   // events at tick resolution: controller state changes and ball phase changes
   nlohmann::json events = nlohmann::json::array();
   for (std::size_t i = 1; i < rows.size(); ++i) {
