@@ -119,3 +119,26 @@ def test_page_renders_ball_and_arm_where_the_trace_says(run, tmp_path):
     assert np.hypot(bp1[0] - bp0[0], bp1[1] - bp0[1]) > 30
     assert not near(img1, bp0, is_ball)
     img1.save(d / "last.png")
+
+
+def test_view_bad_input_exits_1_with_a_message(run, tmp_path):
+    d, _ = run
+
+    def view(*args, env=None):
+        r = subprocess.run([CLI, "view", *map(str, args)], capture_output=True, text=True, timeout=60,
+                           env={**os.environ, **(env or {})})
+        return r.returncode, r.stderr
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    header_only = tmp_path / "header.csv"
+    header_only.write_text(open(d / "catch.csv").readline())
+    out = tmp_path / "x.html"
+    assert view(bad, "-o", out) == (1, f"retro view: {bad}:1: header: expected column 't_s' (column 1), got 'a'\n")
+    assert view(header_only, "-o", out) == (1, "retro view: the trace has no rows\n")
+    assert view(d / "catch.csv", "-o", tmp_path / "no" / "x.html") == (1, f"retro view: {tmp_path}/no/x.html: cannot write the page\n")
+    code, err = view(d / "catch.csv", "-o", out, env={"RETRO_THREE_JS_DIR": str(tmp_path)})
+    assert code == 1 and "cannot read three.js (Debian package libjs-three" in err
+    assert view(tmp_path / "missing.csv", "-o", out)[0] == 1
+    assert view(d / "catch.csv", "-o", out, "--stride", 0)[0] == 1
+    assert not out.exists()

@@ -26,7 +26,12 @@ int run_view(int argc, char** argv) {
   app.add_option("--stride", options.stride_ticks, "one replay frame every N trace rows (default 10)")
       ->check(CLI::Range(1, 100000));
   app.add_option("--title", options.title, "the page's heading (default: scenario and method)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);  // prints the message (or the help)
+    return code == 0 ? 0 : 1;
+  }
   std::vector<retro::tools::TraceRow> rows;
   retro::tools::TraceMeta meta;
   std::string err = retro::tools::read_trace_csv(trace_path, rows, meta);
