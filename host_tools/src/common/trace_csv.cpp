@@ -1,5 +1,6 @@
 // The trace CSV: its columns, writer, reader and the meta comment lines (see retro_tools/trace_csv.hpp).
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -13,7 +14,7 @@
 
 namespace retro::tools {
 
-std::vector<std::string> trace_columns(bool with_command) {
+std::vector<std::string> trace_columns(bool with_command, bool with_covariance) {
   std::vector<std::string> c = {"t_s", "state", "tick_us"};
   for (int i = 1; i <= 7; ++i) c.push_back("q" + std::to_string(i));
   for (int i = 1; i <= 7; ++i) c.push_back("q_cmd" + std::to_string(i));
@@ -22,7 +23,35 @@ std::vector<std::string> trace_columns(bool with_command) {
     c.emplace_back(n);
   if (with_command)
     for (int i = 1; i <= 7; ++i) c.push_back("cmd" + std::to_string(i));
+  if (with_command && with_covariance)
+    for (const char* n : {"icov_xx", "icov_xy", "icov_xz", "icov_yy", "icov_yz", "icov_zz"}) c.emplace_back(n);
   return c;
+}
+
+namespace {
+// The upper triangle of a symmetric 3x3 in the order of the icov_* columns.
+constexpr int kCovRow[6] = {0, 0, 0, 1, 1, 2};
+constexpr int kCovCol[6] = {0, 1, 2, 1, 2, 2};
+}  // namespace
+
+std::vector<double> trace_row_values(const TraceRow& r) {
+  std::vector<double> v;
+  v.reserve(trace_columns(true, true).size());
+  v.push_back(r.t_s);
+  v.push_back(r.state);
+  v.push_back(r.tick_us);
+  for (int i = 0; i < 7; ++i) v.push_back(r.q(i));
+  for (int i = 0; i < 7; ++i) v.push_back(r.q_cmd(i));
+  for (int i = 0; i < 3; ++i) v.push_back(r.tcp(i));
+  for (int i = 0; i < 3; ++i) v.push_back(r.ball(i));
+  v.push_back(r.ball_phase);
+  v.push_back(r.has_intercept ? 1.0 : 0.0);
+  for (int i = 0; i < 3; ++i) v.push_back(r.intercept(i));
+  v.push_back(r.intercept_t_s);
+  v.push_back(r.max_kl);
+  for (int i = 0; i < 7; ++i) v.push_back(r.cmd(i));
+  for (int i = 0; i < 6; ++i) v.push_back(r.intercept_cov(kCovRow[i], kCovCol[i]));
+  return v;
 }
 
 namespace {
@@ -31,6 +60,7 @@ constexpr const char* kMetaTag = "# retro-trace-meta/1";
 constexpr const char* kMethodKey = "# method: ";
 constexpr const char* kScenarioPrefix = "#scenario| ";
 constexpr const char* kConfigPrefix = "#config| ";
+constexpr const char* kPlanPrefix = "#plan| ";
 
 
 std::vector<std::string> split_commas(const std::string& line) {
@@ -129,9 +159,21 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     if (names.size() >= with_cmd.size() && names[n_columns] == with_cmd[n_columns]) {
       columns = with_cmd;
       n_columns = columns.size();
+      // the covariance columns (added after cmd7)
+      const std::vector<std::string> with_cov = trace_columns(true, true);
+      if (names.size() >= with_cov.size() && names[n_columns] == with_cov[n_columns]) {
+        columns = with_cov;
+        n_columns = columns.size();
+      }
     }
   }
 
+  struct PlanLine {
+    double t_s;
+    int line;
+    std::vector<Eigen::Vector3d> path;
+  };
+  std::vector<PlanLine> plans;
   TraceMeta meta;
   std::string scenario_text;
   int scenario_first_line = 0;
@@ -141,6 +183,17 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     if (line[0] == '#') {
+      if (starts_with(line, kPlanPrefix)) {  // a plan's hand path (TraceRow::plan_tcp of the row at its time)
+        std::istringstream in(line.substr(std::string(kPlanPrefix).size()));
+        std::vector<double> xyz;
+        for (double x; in >> x;) xyz.push_back(x);
+        if (!in.eof() || xyz.size() < 4 || (xyz.size() - 1) % 3 != 0)
+          return at(line_no, "plan") + "expected the time and x y z triples";
+        PlanLine p{xyz[0], line_no, {}};
+        for (std::size_t i = 1; i + 2 < xyz.size(); i += 3) p.path.emplace_back(xyz[i], xyz[i + 1], xyz[i + 2]);
+        plans.push_back(std::move(p));
+        continue;
+      }
       if (line == kMetaTag) {
         meta.present = true;
       } else if (!meta.present) {
@@ -196,7 +249,19 @@ std::string read_trace_csv(const std::string& path, std::vector<TraceRow>& rows_
     r.intercept_t_s = v[k++];
     r.max_kl = v[k++];
     for (int i = 0; i < 7 && k < n_columns; ++i) r.cmd(i) = v[k++];
+    for (int i = 0; i < 6 && k < n_columns; ++i) {
+      r.intercept_cov(kCovRow[i], kCovCol[i]) = v[k];
+      r.intercept_cov(kCovCol[i], kCovRow[i]) = v[k++];
+    }
     rows.push_back(r);
+  }
+  // each plan line belongs to the row of its time (rows and plan lines are in time order)
+  std::size_t row = 0;
+  for (auto& p : plans) {
+    while (row < rows.size() && rows[row].t_s < p.t_s - 1e-6) ++row;
+    if (row == rows.size() || std::abs(rows[row].t_s - p.t_s) > 1e-6)
+      return at(p.line, "plan") + "no row at its time " + std::to_string(p.t_s);
+    rows[row].plan_tcp = std::move(p.path);
   }
   if (meta.present) {
     if (meta.method.empty()) return at(line_no, "method") + "missing in the meta lines";
@@ -231,28 +296,32 @@ std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>
 
 std::string write_trace_csv(const std::string& path, const std::vector<TraceRow>& rows, const TraceMeta* meta) {
   std::ostringstream f;
-  const std::vector<std::string> columns = trace_columns(true);
+  const std::vector<std::string> columns = trace_columns(true, true);
   for (std::size_t i = 0; i < columns.size(); ++i) f << (i == 0 ? "" : ",") << columns[i];
   f << '\n';
   if (meta != nullptr) write_trace_meta(f, *meta);  // comment lines, columns unchanged
   char buf[64];
+  // the plans' hand paths, before the rows, so that every line after the comment block is a row
+  for (const auto& r : rows) {
+    if (r.plan_tcp.empty()) continue;
+    std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
+    f << kPlanPrefix << buf;
+    for (const auto& p : r.plan_tcp)
+      for (int i = 0; i < 3; ++i) {
+        std::snprintf(buf, sizeof buf, " %.6g", p(i));  // micrometres: finer than any plot shows
+        f << buf;
+      }
+    f << '\n';
+  }
   auto num = [&](double x) {
     std::snprintf(buf, sizeof buf, "%.9g", x);
     f << ',' << buf;
   };
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "%.6f", r.t_s);
-    f << buf << ',' << r.state;
-    num(r.tick_us);
-    for (int i = 0; i < 7; ++i) num(r.q(i));
-    for (int i = 0; i < 7; ++i) num(r.q_cmd(i));
-    for (int i = 0; i < 3; ++i) num(r.tcp(i));
-    for (int i = 0; i < 3; ++i) num(r.ball(i));
-    f << ',' << r.ball_phase << ',' << (r.has_intercept ? 1 : 0);
-    for (int i = 0; i < 3; ++i) num(r.intercept(i));
-    num(r.intercept_t_s);
-    num(r.max_kl);
-    for (int i = 0; i < 7; ++i) num(r.cmd(i));
+    const std::vector<double> v = trace_row_values(r);
+    std::snprintf(buf, sizeof buf, "%.6f", v[0]);  // t_s: microseconds, fixed (ticks are exact there)
+    f << buf;
+    for (std::size_t i = 1; i < v.size(); ++i) num(v[i]);  // integers print as integers under %.9g
     f << '\n';
   }
   return write_file_atomically(path, f.str());
