@@ -522,6 +522,11 @@ ArmInfo CanopenMaster::info() const noexcept {
   ArmInfo i{};
   i.backend_adds_gravity = config_.backend_adds_gravity;
   i.control_period = config_.period;
+  // Torque is measured only when a TPDO carries the torque actual value.
+  i.measures_torque = false;
+  for (const co::PdoMapping* m : {&tpdo1_map_, &tpdo2_map_})
+    for (std::size_t k = 0; k < m->count; ++k)
+      if (m->entries[k].index == ds::object::torque_actual) i.measures_torque = true;
   return i;
 }
 

@@ -77,6 +77,22 @@ void ArmDynamics::kinematics(const JointVector& q, Eigen::Vector3d& p, Eigen::Ma
   for (std::size_t k = 0; k < c.size(); ++k) centers[k] = c[k];
 }
 
+void ArmDynamics::force_torque(const JointVector& q, int link, const Eigen::Vector3d& p_link,
+                               const Eigen::Vector3d& force, JointVector& tau) {
+  (void)retro::model::forward_kinematics(impl_->model, impl_->data, q);
+  Eigen::Matrix<double, 3, 7> jp;
+  (void)retro::model::point_jacobian(impl_->model, impl_->data, link, p_link, jp);
+  tau.noalias() = jp.transpose() * force;
+}
+
+void ArmDynamics::set_payload_mass(double mass_kg) {
+  retro::model::Payload<double> p = impl_->model.payload;
+  p.mass = mass_kg;
+  retro::model::set_payload(impl_->model, p);
+}
+
+double ArmDynamics::payload_mass() const { return impl_->model.payload.mass; }
+
 void ArmDynamics::forward_dynamics_derivatives(const JointVector& q, const JointVector& qd, const JointVector& tau,
                                                Eigen::Matrix<double, 7, 7>& dq, Eigen::Matrix<double, 7, 7>& dqd,
                                                Eigen::Matrix<double, 7, 7>& dtau) {

@@ -40,6 +40,12 @@ class ArmDynamics {
   void kinematics(const JointVector& q, Eigen::Vector3d& p, Eigen::Matrix3d& r, std::vector<Eigen::Vector3d>& centers);
   // Link sphere centres (base frame), one per spheres() entry.
   void sphere_centers(const JointVector& q, std::vector<Eigen::Vector3d>& centers);
+  // J^T F of a force F (N, base frame) at the point p_link (m, in frame `link`'s coordinates).
+  void force_torque(const JointVector& q, int link, const Eigen::Vector3d& p_link, const Eigen::Vector3d& force,
+                    JointVector& tau);
+  // Replace the TCP payload's mass (kg; point mass at the TCP): M, C and g change with it.
+  void set_payload_mass(double mass_kg);
+  [[nodiscard]] double payload_mass() const;
   // Partial derivatives of forward_dynamics (ABA derivatives).
   void forward_dynamics_derivatives(const JointVector& q, const JointVector& qd, const JointVector& tau,
                                     Eigen::Matrix<double, 7, 7>& dq, Eigen::Matrix<double, 7, 7>& dqd,

@@ -19,6 +19,11 @@ const char* to_string(FaultKind k) noexcept {
     case FaultKind::ball_nan: return "ball_nan";
     case FaultKind::camera_frozen: return "camera_frozen";
     case FaultKind::deadline_overrun: return "deadline_overrun";
+    case FaultKind::drive_stuck: return "drive_stuck";
+    case FaultKind::drive_lag: return "drive_lag";
+    case FaultKind::drive_offset: return "drive_offset";
+    case FaultKind::link_force: return "link_force";
+    case FaultKind::payload: return "payload";
   }
   return "unknown";
 }
@@ -69,6 +74,53 @@ hal::Status FaultyArm::read(hal::JointState& out) noexcept {
     default:
       return st;
   }
+}
+
+hal::Status FaultyArm::write(const hal::ArmCommand& command) noexcept {
+  const bool drive_kind = window_.kind == FaultKind::drive_stuck || window_.kind == FaultKind::drive_lag ||
+                          window_.kind == FaultKind::drive_offset;
+  if (!drive_kind) return inner_.write(command);
+  const int j = clamp_joint(window_.joint);
+  hal::ArmCommand c = command;
+  if (window_.active(command.stamp) && have_last_) {
+    ++injections_;
+    switch (window_.kind) {
+      case FaultKind::drive_stuck:
+        stuck_ = true;
+        c.value(j) = last_value_;
+        break;
+      case FaultKind::drive_lag: {
+        const double dt = hal::to_seconds(command.stamp - last_stamp_);
+        const double a = window_.magnitude > 0.0 && dt > 0.0 ? dt / (window_.magnitude + dt) : 1.0;
+        c.value(j) = last_value_ + a * (command.value(j) - last_value_);
+        break;
+      }
+      default: c.value(j) += window_.magnitude; break;
+    }
+  }
+  if (!stuck_ || !window_.active(command.stamp)) last_value_ = c.value(j);
+  last_stamp_ = command.stamp;
+  have_last_ = true;
+  return inner_.write(c);
+}
+
+hal::TickOutcome PlantDisturbance::tick(hal::Nanoseconds now) noexcept {
+  const bool active = window_.active(now);
+  if (active && !applied_) {
+    const PlantStatus st = window_.kind == FaultKind::link_force
+                               ? plant_.set_external_force(window_.joint, Eigen::Vector3d::Zero(), window_.force_n)
+                           : window_.kind == FaultKind::payload ? plant_.set_payload_mass(window_.magnitude)
+                                                                : PlantStatus::invalid_argument;
+    if (st == PlantStatus::ok) {
+      applied_ = true;
+      ++injections_;
+    }
+  } else if (!active && applied_) {
+    if (window_.kind == FaultKind::link_force)
+      (void)plant_.set_external_force(window_.joint, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    applied_ = false;
+  }
+  return inner_.tick(now);
 }
 
 hal::ArmState FaultyArm::state() const noexcept {

@@ -128,6 +128,12 @@ struct Plant::Impl {
   double drive_t0 = 0.0;
   long drive_next = 0;
 
+  double model_payload_kg = arm.payload_mass();  // the model's payload, restored by reset()
+  bool payload_changed = false;
+  int force_link = -1;  // external force (set_external_force); -1: none
+  Eigen::Vector3d force_point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+
   bool have_throw = false;
   BallThrow ball_throw;
   BallPhase phase = BallPhase::none;
@@ -228,6 +234,11 @@ struct Plant::Impl {
         JointVector tf;
         s.arm.friction(qd, tf);
         tau_net -= tf;
+      }
+      if (s.force_link >= 0) {
+        JointVector te;
+        s.arm.force_torque(q, s.force_link, s.force_point, s.force, te);
+        tau_net += te;
       }
       JointVector qdd;
       if (!s.arm.forward_dynamics(q, qd, tau_net, qdd)) return -1;
@@ -612,6 +623,9 @@ PlantStatus Plant::reset(const JointVector& q, const JointVector& qd, const Join
   s.drive_next = 0;
   s.have_throw = false;
   s.phase = BallPhase::none;
+  s.force_link = -1;
+  if (s.payload_changed) s.arm.set_payload_mass(s.model_payload_kg);
+  s.payload_changed = false;
   s.events.clear();
   s.stats = {};
   s.stats_before_reinit = {};
@@ -790,6 +804,31 @@ PlantStatus Plant::advance_to(double t_end) {
 
 double Plant::time_s() const noexcept { return impl_->t; }
 DriveMode Plant::drive_mode() const noexcept { return impl_->mode; }
+PlantStatus Plant::set_external_force(int link, const Eigen::Vector3d& point_in_link_m, const Eigen::Vector3d& force_n) {
+  auto& s = *impl_;
+  if (link < 0 || link > 9 || !point_in_link_m.allFinite() || !force_n.allFinite()) {
+    s.message = "set_external_force: bad link or non-finite value";
+    return PlantStatus::invalid_argument;
+  }
+  s.force_link = force_n.isZero(0.0) ? -1 : link;
+  s.force_point = point_in_link_m;
+  s.force = force_n;
+  s.need_reinit = true;  // the right-hand side jumps
+  return PlantStatus::ok;
+}
+
+PlantStatus Plant::set_payload_mass(double mass_kg) {
+  auto& s = *impl_;
+  if (!std::isfinite(mass_kg) || mass_kg < 0.0) {
+    s.message = "set_payload_mass: the mass must be finite and >= 0";
+    return PlantStatus::invalid_argument;
+  }
+  s.arm.set_payload_mass(mass_kg);
+  s.payload_changed = true;
+  s.need_reinit = true;
+  return PlantStatus::ok;
+}
+
 const PlantState& Plant::state() const noexcept { return impl_->state; }
 const std::vector<PlantEvent>& Plant::events() const noexcept { return impl_->events; }
 const PlantStats& Plant::stats() const noexcept {

@@ -75,6 +75,7 @@ struct Outcome {
   int non_finite_commands = 0;
   double plan_start_s = -1;       // when executing began (the fault windows are placed after it)
   std::uint64_t command_hash = 0; // BitHash of the command stream (every tick's value and state)
+  control::ReflexPeaks<double> peaks{};  // what the reflexes measured over the run
 };
 
 struct Campaign {
@@ -84,10 +85,10 @@ struct Campaign {
   std::unique_ptr<Controller> ctrl = std::make_unique<Controller>(*planner, arm, data);
   std::unique_ptr<sim::LockstepRunner> runner = std::make_unique<sim::LockstepRunner>(sim::SimConfig{});
 
-  Outcome run(const FaultWindow& w, const control::PlannerSettings<double>& ps = {}) {
+  Outcome run(const FaultWindow& w, const control::PlannerSettings<double>& ps = {},
+              const control::ControllerSettings<double>& cs = {}) {
     Outcome r;
     planner->configure(ps);
-    control::ControllerSettings<double> cs;
     belief::BallTrackerModel<double> tm;
     tm.ball = sim::belief_ball_params(runner->config().plant.ball);
     EXPECT_TRUE(ctrl->configure(cs, control::InterceptSettings<double>{}, tm));
@@ -96,7 +97,8 @@ struct Campaign {
     sim::FaultyBallSensor cam_f(runner->ball_sensor(), runner->clock(), w);
     hal::ControllerTask<Controller> task(*ctrl, arm_f, cam_f, runner->clock());
     sim::OverrunTask overrun(task, w);
-    Probe probe(overrun, *ctrl, task);
+    sim::PlantDisturbance disturbance(overrun, runner->plant(), w);
+    Probe probe(disturbance, *ctrl, task);
     sim::RunOptions opt;
     opt.duration_s = 2.5;
     opt.stop_on_catch = false;
@@ -113,7 +115,8 @@ struct Campaign {
     r.safe_stop_s = probe.safe_stop_s_;
     r.non_finite_commands = probe.non_finite_commands_;
     r.command_hash = probe.commands_.value();
-    r.injections = arm_f.injections() + cam_f.injections() + overrun.injections();
+    r.injections = arm_f.injections() + cam_f.injections() + overrun.injections() + disturbance.injections();
+    r.peaks = ctrl->reflex_peaks();
     r.quick_stops = arm_f.quick_stops();
     if (rr.status == sim::RunStatus::task_safe_stopped) {
       // The run stopped at the fault; let the plant go on under the quick stop and time the standstill.
@@ -188,6 +191,11 @@ Campaign* FaultCampaign::campaign_ = nullptr;
 TEST_F(FaultCampaign, NoFaultCatches) {
   const Outcome r = campaign_->run(FaultWindow{});
   report("none", r);
+  std::printf("[reflex] peaks: limit overshoot %.4f rad, velocity %.3f of qd_max, torque %.3f of tau_max, tracking "
+              "%.4f rad, TCP %.3f m/s, elbow %.3f m/s, external torque %.3f N m (%.3f of the threshold)\n",
+              r.peaks.limit_overshoot_rad, r.peaks.velocity_fraction, r.peaks.torque_fraction,
+              r.peaks.tracking_error_rad, r.peaks.tcp_speed_mps, r.peaks.elbow_speed_mps, r.peaks.external_torque_nm,
+              r.peaks.external_torque_fraction);
   EXPECT_TRUE(r.caught);
   EXPECT_EQ(r.fault, FaultReason::none);
   EXPECT_FALSE(r.fault_logged);

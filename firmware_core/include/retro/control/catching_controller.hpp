@@ -35,6 +35,7 @@
 #include "retro/control/intercept.hpp"
 #include "retro/control/joint_tracking.hpp"
 #include "retro/control/plan.hpp"
+#include "retro/control/reflexes.hpp"
 
 namespace retro::control {
 
@@ -144,6 +145,7 @@ class CatchingController {
     joint_stamp_age_s_ = S(0);
     last_q_.setZero();
     have_last_q_ = false;
+    reflexes_.reset();
     events_.clear();
   }
 
@@ -194,6 +196,7 @@ class CatchingController {
       joint_stamp_age_s_ = S(0);
     }
     if (state_ != ControllerState::safe_stop) check_inputs(in);
+    check_reflexes(in);
 
     // -- observations into the belief
     bool new_frame = false;
@@ -309,6 +312,11 @@ class CatchingController {
   [[nodiscard]] const ControllerSettings<S>& settings() const noexcept { return settings_; }
   // Every state transition with its time and fault (event_log.hpp); cleared by configure()/reset().
   [[nodiscard]] const EventLog<S>& events() const noexcept { return events_; }
+  // The reflexes' peaks since configure()/reset() (the executed TCP speed, velocity fraction, ...) and
+  // the collision observer's external-torque estimate.
+  [[nodiscard]] const ReflexPeaks<S>& reflex_peaks() const noexcept { return reflexes_.peaks(); }
+  [[nodiscard]] const JV& external_torque() const noexcept { return reflexes_.external_torque(); }
+  [[nodiscard]] int reflex_joint() const noexcept { return reflexes_.tripped_joint(); }
 
  private:
   void enter_fault(FaultReason r) noexcept {
@@ -346,6 +354,30 @@ class CatchingController {
     } else {
       joint_stamp_age_s_ += settings_.control_period_s;
       if (joint_stamp_age_s_ > settings_.joint_stale_s) enter_fault(FaultReason::stale_joint_state);
+    }
+  }
+
+  // The reflexes on the measured state (reflexes.hpp), against the command the arm was following (the
+  // previous tick's commanded position). They run in every state for the peaks; a trip is a safe stop.
+  // They only read: no trip, no change to any command.
+  void check_reflexes(const TickInput<S>& in) noexcept {
+    ReflexInput<S> ri;
+    ri.q = in.q;
+    ri.qd = in.qd;
+    ri.tau = in.tau;
+    ri.tau_valid = in.tau_valid;
+    ri.q_cmd = cmd_.q;
+    const Reflex r = reflexes_.check(model_, settings_.limits, settings_.reflexes, settings_.control_period_s, ri);
+    if (state_ == ControllerState::safe_stop) return;
+    switch (r) {
+      case Reflex::none: return;
+      case Reflex::joint_position: enter_fault(FaultReason::joint_position_limit); return;
+      case Reflex::joint_velocity: enter_fault(FaultReason::joint_velocity_limit); return;
+      case Reflex::joint_torque: enter_fault(FaultReason::joint_torque_limit); return;
+      case Reflex::tracking_error: enter_fault(FaultReason::tracking_error); return;
+      case Reflex::tcp_speed: enter_fault(FaultReason::tcp_speed_limit); return;
+      case Reflex::elbow_speed: enter_fault(FaultReason::elbow_speed_limit); return;
+      case Reflex::collision: enter_fault(FaultReason::collision); return;
     }
   }
 
@@ -688,6 +720,7 @@ class CatchingController {
   FaultReason fault_ = FaultReason::none;
   ControllerStats stats_{};
   EventLog<S> events_{};
+  ReflexMonitor<S, ArmModelT, ArmDataT> reflexes_{};
   JV last_q_ = JV::Zero();    // the last fresh joint sample (encoder plausibility)
   bool have_last_q_ = false;
   PlanT plan_{};

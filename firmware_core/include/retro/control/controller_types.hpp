@@ -6,6 +6,7 @@
 #include "retro/belief/observation.hpp"
 #include "retro/control/command_limits.hpp"
 #include "retro/control/joint_tracking.hpp"
+#include "retro/control/reflexes.hpp"
 #include "retro/core/fixed_types.hpp"
 
 namespace retro::control {
@@ -69,6 +70,14 @@ enum class FaultReason : std::uint8_t {
   invalid_settings,        // the settings failed validate_settings()
   tracking_law_failure,    // the inner law produced a non-finite torque
   joint_state_jump,        // a joint moved further between two samples than the arm can (encoder jump)
+  // reflexes on the measured state (reflexes.hpp, ControllerSettings::reflexes)
+  joint_position_limit,    // a measured joint position beyond its limit by more than the margin
+  joint_velocity_limit,    // a measured joint velocity beyond velocity_limit_fraction of its limit
+  joint_torque_limit,      // a measured joint torque beyond torque_limit_fraction of its limit
+  tracking_error,          // the measured position further from the command than tracking_error_rad
+  tcp_speed_limit,         // the TCP faster than tcp_speed_mps
+  elbow_speed_limit,       // the elbow faster than elbow_speed_mps
+  collision,               // the momentum observer's external torque above collision_torque_nm
 };
 
 [[nodiscard]] constexpr const char* to_string(FaultReason r) noexcept {
@@ -83,6 +92,13 @@ enum class FaultReason : std::uint8_t {
     case FaultReason::invalid_settings: return "invalid_settings";
     case FaultReason::tracking_law_failure: return "tracking_law_failure";
     case FaultReason::joint_state_jump: return "joint_state_jump";
+    case FaultReason::joint_position_limit: return "joint_position_limit";
+    case FaultReason::joint_velocity_limit: return "joint_velocity_limit";
+    case FaultReason::joint_torque_limit: return "joint_torque_limit";
+    case FaultReason::tracking_error: return "tracking_error";
+    case FaultReason::tcp_speed_limit: return "tcp_speed_limit";
+    case FaultReason::elbow_speed_limit: return "elbow_speed_limit";
+    case FaultReason::collision: return "collision";
   }
   return "unknown";
 }
@@ -141,12 +157,15 @@ struct ControllerSettings {
   // (2.61 rad/s); 0.01 rad is ~4 ticks of that speed, so sensor noise and a late sample never trip it.
   Scalar joint_jump_rad = Scalar(0.01);
   Scalar max_joint_speed_rad_s = Scalar(3.0);
+  // Reflexes on the measured joint state and torque (reflexes.hpp): each trips a safe stop with its
+  // own FaultReason; while none trips they change no command.
+  ReflexSettings<Scalar> reflexes{};
 };
 
 // Empty-string-free validation (firmware): true when every setting is usable.
 template <typename Scalar>
 [[nodiscard]] inline bool validate_settings(const ControllerSettings<Scalar>& s) noexcept {
-  if (!validate(s.limits)) return false;
+  if (!validate(s.limits) || !validate(s.reflexes)) return false;
   if (!(s.control_period_s > Scalar(0)) || !is_finite(s.control_period_s)) return false;
   if (!all_finite(s.q_home) || !all_finite(s.tracking.kp) || !all_finite(s.tracking.kd)) return false;
   if (!is_finite(s.reference_bandwidth_rad_s) || !(s.reference_bandwidth_rad_s > Scalar(0))) return false;
@@ -173,6 +192,8 @@ struct TickInput {
   Vec<Scalar, 7> q = Vec<Scalar, 7>::Zero();      // rad, measured
   Vec<Scalar, 7> qd = Vec<Scalar, 7>::Zero();     // rad/s, measured
   Scalar joint_stamp_s = Scalar(0);               // s, when q/qd were sampled
+  Vec<Scalar, 7> tau = Vec<Scalar, 7>::Zero();    // N m, measured total joint torque (hal convention)
+  bool tau_valid = false;                         // tau holds a measurement (torque reflex, collision observer)
   bool joint_ok = true;                           // the arm read succeeded and is not stale
   bool arm_fault = false;                         // an axis faulted or the arm left `enabled`
   bool ball_sensor_error = false;                 // the camera read failed (io_error/stale)

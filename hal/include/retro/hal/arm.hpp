@@ -87,6 +87,7 @@ struct ArmInfo {
   ControlMode supported_modes[3] = {ControlMode::position, ControlMode::velocity, ControlMode::torque};
   int supported_mode_count = 3;
   bool backend_adds_gravity = false;  // see the torque convention above
+  bool measures_torque = true;        // JointState::tau is a measurement (false: it stays zero)
   Nanoseconds control_period = 1'000'000;  // the period at which write() is expected, ns
 };
 

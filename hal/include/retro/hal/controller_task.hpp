@@ -82,6 +82,8 @@ class ControllerTask final : public PeriodicTask {
     in.q = js.q.template cast<S>();
     in.qd = js.qd.template cast<S>();
     in.joint_stamp_s = static_cast<S>(to_seconds(js.stamp));
+    in.tau = js.tau.template cast<S>();
+    in.tau_valid = arm_.info().measures_torque;
     in.joint_ok = rs == Status::ok;
     in.arm_fault = rs == Status::fault;
     for (int i = 0; i < kArmJoints; ++i)

@@ -18,6 +18,7 @@
 #include "retro/hal/arm.hpp"
 #include "retro/hal/ball_sensor.hpp"
 #include "retro/hal/periodic_task.hpp"
+#include "retro/sim/plant.hpp"
 
 namespace retro::sim {
 
@@ -29,6 +30,11 @@ enum class FaultKind : std::uint8_t {
   joint_frozen,     // the state (values and stamp) of the window's first read is returned again and again
   encoder_jump,     // q[joint] += magnitude rad from the window start on (stays: a re-homing encoder)
   drive_fault,      // read() returns fault with joint_flag::fault on `joint`; state() reports fault
+  // hal::Arm::write() (judged on the command's stamp)
+  drive_stuck,      // the drive of `joint` stops following: it keeps the last value written before the window
+  drive_lag,        // the drive of `joint` follows through a first-order lag of `magnitude` s
+  drive_offset,     // the drive of `joint` adds `magnitude` to its command (N m in torque mode, rad in
+                    // position mode): a runaway or biased drive
   // hal::BallSensor::read()
   camera_dropout,   // observations are swallowed: no_data
   ball_nan,         // every observation's position becomes NaN (still marked valid)
@@ -36,6 +42,10 @@ enum class FaultKind : std::uint8_t {
   // hal::PeriodicTask::tick()
   deadline_overrun, // the wrapped task is not ticked: the arm holds its last command (the real-time
                     // loop's `skip` overrun policy, seen from the plant)
+  // the plant itself (PlantDisturbance), from the window's start to its end
+  link_force,       // the force `force_n` (N, base frame) on the origin of frame `joint` (1..7 links,
+                    // 8 hand, 9 TCP): someone or something pushing the arm
+  payload,          // the TCP payload becomes `magnitude` kg (the controller's model keeps 0.1 kg)
 };
 
 [[nodiscard]] const char* to_string(FaultKind k) noexcept;
@@ -45,7 +55,8 @@ struct FaultWindow {
   retro::hal::Nanoseconds start = 0;     // first affected time (HAL clock, the call's sample/tick time)
   retro::hal::Nanoseconds duration = 0;  // length; <= 0 means until the end of the run
   int joint = 0;                         // 0..6 for the joint faults
-  double magnitude = 0.0;                // encoder_jump: rad
+  double magnitude = 0.0;                // encoder_jump: rad; drive_lag: s; drive_offset: N m or rad; payload: kg
+  Eigen::Vector3d force_n = Eigen::Vector3d::Zero();  // link_force: N, base frame
   [[nodiscard]] bool active(retro::hal::Nanoseconds t) const noexcept {
     return kind != FaultKind::none && t >= start && (duration <= 0 || t < start + duration);
   }
@@ -57,7 +68,7 @@ class FaultyArm final : public retro::hal::Arm {
   FaultyArm(retro::hal::Arm& inner, const FaultWindow& window) noexcept : inner_(inner), window_(window) {}
   [[nodiscard]] retro::hal::ArmInfo info() const noexcept override { return inner_.info(); }
   retro::hal::Status read(retro::hal::JointState& out) noexcept override;
-  retro::hal::Status write(const retro::hal::ArmCommand& command) noexcept override { return inner_.write(command); }
+  retro::hal::Status write(const retro::hal::ArmCommand& command) noexcept override;
   retro::hal::Status enable(retro::hal::ControlMode mode) noexcept override { return inner_.enable(mode); }
   // disable() is the fault reset: it clears a latched drive_fault (a window still open faults again).
   retro::hal::Status disable() noexcept override {
@@ -78,6 +89,10 @@ class FaultyArm final : public retro::hal::Arm {
   retro::hal::JointState frozen_{};
   bool have_frozen_ = false;
   bool drive_faulted_ = false;  // latched: a drive fault stays until disable() in real drives too
+  double last_value_ = 0.0;     // the joint's last command (drive_stuck, drive_lag)
+  retro::hal::Nanoseconds last_stamp_ = 0;
+  bool have_last_ = false;
+  bool stuck_ = false;
   std::uint64_t injections_ = 0;
   std::uint64_t quick_stops_ = 0;
 };
@@ -99,6 +114,25 @@ class FaultyBallSensor final : public retro::hal::BallSensor {
   retro::hal::BallObservation frozen_{};
   bool have_frozen_ = false;
   std::uint64_t swallowed_ = 0;
+  std::uint64_t injections_ = 0;
+};
+
+// hal::PeriodicTask that applies a link_force or payload window to the plant before each tick of the
+// wrapped task (the plant then integrates the disturbance until the next tick). Failure: a plant call
+// that refuses the value leaves the plant undisturbed (injections() stays 0).
+class PlantDisturbance final : public retro::hal::PeriodicTask {
+ public:
+  PlantDisturbance(retro::hal::PeriodicTask& inner, Plant& plant, const FaultWindow& window) noexcept
+      : inner_(inner), plant_(plant), window_(window) {}
+  retro::hal::TickOutcome tick(retro::hal::Nanoseconds now) noexcept override;
+  void on_abort() noexcept override { inner_.on_abort(); }
+  [[nodiscard]] std::uint64_t injections() const noexcept { return injections_; }
+
+ private:
+  retro::hal::PeriodicTask& inner_;
+  Plant& plant_;
+  FaultWindow window_;
+  bool applied_ = false;
   std::uint64_t injections_ = 0;
 };
 

@@ -154,6 +154,13 @@ class Plant {
   PlantStatus set_drive_mode(DriveMode mode);
   PlantStatus set_command(const JointVector& value);
 
+  // Disturbances (what the fault campaign injects; none by default), from the current time on:
+  // a force (N, base frame) at a point fixed in frame `link` (0..9: base, links 1..7, hand, TCP; m, in
+  // that frame), acting on the links as J^T F (force zero: none); and the TCP payload's mass (kg; the
+  // model's is 0.1 kg), which changes M, C and g. invalid_argument on a bad link or non-finite value.
+  PlantStatus set_external_force(int link, const Eigen::Vector3d& point_in_link_m, const Eigen::Vector3d& force_n);
+  PlantStatus set_payload_mass(double mass_kg);
+
   // Integrate to t_end_s (>= time). Stops early only on a CVODE failure: the status names it, message()
   // explains, and the plant stays at the last good state and refuses to advance until reset().
   PlantStatus advance_to(double t_end_s);
