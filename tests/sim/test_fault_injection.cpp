@@ -83,7 +83,8 @@ struct Campaign {
   model::ArmData<double> data{};
   std::unique_ptr<Planner> planner = std::make_unique<Planner>(arm);
   std::unique_ptr<Controller> ctrl = std::make_unique<Controller>(*planner, arm, data);
-  std::unique_ptr<sim::LockstepRunner> runner = std::make_unique<sim::LockstepRunner>(sim::SimConfig{});
+  std::unique_ptr<sim::LockstepRunner> runner;
+  explicit Campaign(const sim::SimConfig& sc = {}) : runner(std::make_unique<sim::LockstepRunner>(sc)) {}
 
   Outcome run(const FaultWindow& w, const control::PlannerSettings<double>& ps = {},
               const control::ControllerSettings<double>& cs = {}) {
@@ -123,6 +124,9 @@ struct Campaign {
       hal::Nanoseconds t = runner->clock().now();
       for (int k = 0; k < 1000; ++k) {
         t += runner->config().control_period;
+        // A push ends when its window does, whether or not the task still runs.
+        if (w.kind == FaultKind::link_force && !w.active(t))
+          (void)runner->plant().set_external_force(0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
         if (runner->advance_world_to(t) != hal::Status::ok) break;
         runner->sim_arm().sample(t);
         r.max_speed_after = std::max(r.max_speed_after, runner->plant().state().qd.cwiseAbs().maxCoeff());
@@ -330,6 +334,132 @@ TEST_F(FaultCampaign, SolverFailureStopsBeforeAnythingMoves) {
   ASSERT_GE(r.standstill_s, 0.0);
   EXPECT_LE(r.standstill_s - r.safe_stop_s, 0.2);
   EXPECT_EQ(r.non_finite_commands, 0);
+}
+
+
+// ---- Reflexes on the measured state (control/reflexes.hpp) --------------------------------------------
+// Each real cause is injected on the plant or at the drive, with the other reflexes left on unless the
+// case says otherwise: a case turns a reflex off only where that reflex would catch the same cause first
+// (a runaway joint is too fast before it reaches its position limit), so that each reflex is shown to
+// trip on its own. Times are simulated ticks from the injection; the bounds are asserted.
+
+namespace reflex_cases {
+
+FaultWindow push(int frame, const Eigen::Vector3d& force_n, double duration_s) {
+  FaultWindow w = window(FaultKind::link_force, duration_s, frame);
+  w.force_n = force_n;
+  return w;
+}
+
+void report_reflex(const char* name, const Outcome& r) {
+  report(name, r);
+  std::printf("[reflex] %-20s trip %.0f ms after the injection, standstill %.0f ms after; peaks: velocity %.2f, "
+              "tracking %.4f rad, TCP %.2f m/s, elbow %.2f m/s, external %.1f N m\n",
+              name, (r.safe_stop_s - hal::to_seconds(kFaultAt)) * 1e3, (r.standstill_s - hal::to_seconds(kFaultAt)) * 1e3,
+              r.peaks.velocity_fraction, r.peaks.tracking_error_rad, r.peaks.tcp_speed_mps, r.peaks.elbow_speed_mps,
+              r.peaks.external_torque_nm);
+}
+
+}  // namespace reflex_cases
+
+TEST_F(FaultCampaign, PushOnTheElbowIsACollision) {
+  // 100 N sideways on the elbow (the origin of frame 4) for 50 ms: someone walks into the arm. The push
+  // also speeds the arm past a joint's velocity limit and away from its command; those reflexes are off here.
+  control::ControllerSettings<double> cs;
+  cs.reflexes.velocity_limit_fraction = 0.0;
+  cs.reflexes.tracking_error_rad = 0.0;
+  const Outcome r = campaign_->run(reflex_cases::push(4, Eigen::Vector3d(0.0, 100.0, 0.0), 0.05), {}, cs);
+  reflex_cases::report_reflex("push_elbow", r);
+  expect_stop(r, FaultReason::collision, kFaultAt, 20.0, 400.0);
+}
+
+TEST_F(FaultCampaign, PushOnTheHandIsACollision) {
+  // 30 N downwards on the TCP for 50 ms.
+  const Outcome r = campaign_->run(reflex_cases::push(9, Eigen::Vector3d(0.0, 0.0, -30.0), 0.05));
+  reflex_cases::report_reflex("push_hand", r);
+  expect_stop(r, FaultReason::collision, kFaultAt, 20.0, 400.0);
+}
+
+TEST_F(FaultCampaign, WrongPayloadIsAnExternalTorque) {
+  // The hand suddenly carries 3 kg (the Panda's rated payload) where the model has 0.1 kg.
+  FaultWindow w = window(FaultKind::payload, 0.0);
+  w.magnitude = 3.0;
+  const Outcome r = campaign_->run(w);
+  reflex_cases::report_reflex("payload_3kg", r);
+  expect_stop(r, FaultReason::collision, kFaultAt, 50.0, 400.0);
+}
+
+TEST_F(FaultCampaign, StuckDriveIsATrackingError) {
+  // Joint 1's drive (the base rotation) keeps its last torque while the plan moves on.
+  const Outcome r = campaign_->run(window(FaultKind::drive_stuck, 0.0, 0));
+  reflex_cases::report_reflex("drive_stuck", r);
+  expect_stop(r, FaultReason::tracking_error, kFaultAt, 300.0, 700.0);
+}
+
+TEST_F(FaultCampaign, LaggingDriveIsATrackingError) {
+  // Joint 1's drive follows its torque through a 200 ms lag.
+  const Outcome r = campaign_->run(window(FaultKind::drive_lag, 0.0, 0, 0.2));
+  reflex_cases::report_reflex("drive_lag", r);
+  expect_stop(r, FaultReason::tracking_error, kFaultAt, 300.0, 700.0);
+}
+
+TEST_F(FaultCampaign, RunawayDriveIsAJointVelocityLimit) {
+  // Joint 7's drive adds 8 N m to every command: it runs away. The tracking-error reflex would see the
+  // same runaway; off here so that the velocity reflex is shown on its own.
+  control::ControllerSettings<double> cs;
+  cs.reflexes.tracking_error_rad = 0.0;
+  const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 6, 8.0), {}, cs);
+  reflex_cases::report_reflex("runaway_velocity", r);
+  expect_stop(r, FaultReason::joint_velocity_limit, kFaultAt, 100.0, 500.0);
+}
+
+TEST_F(FaultCampaign, RunawayDriveIsAPositionLimitWhenNothingElseCatchesIt) {
+  // The same runaway with the velocity, tracking and Cartesian reflexes off: it ends at joint 7's limit.
+  control::ControllerSettings<double> cs;
+  cs.reflexes.tracking_error_rad = 0.0;
+  cs.reflexes.velocity_limit_fraction = 0.0;
+  cs.reflexes.tcp_speed_mps = 0.0;
+  cs.reflexes.elbow_speed_mps = 0.0;
+  cs.max_joint_speed_rad_s = 100.0;  // the encoder plausibility check would see the speed too
+  const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 6, 8.0), {}, cs);
+  reflex_cases::report_reflex("runaway_position", r);
+  expect_stop(r, FaultReason::joint_position_limit, kFaultAt, 300.0, 800.0);
+}
+
+TEST_F(FaultCampaign, RunawayShoulderIsATcpSpeedLimit) {
+  // Joint 2's drive adds 200 N m (it runs at its torque limit); with the joint-velocity, tracking and
+  // elbow reflexes off, the hand's speed trips.
+  control::ControllerSettings<double> cs;
+  cs.reflexes.tracking_error_rad = 0.0;
+  cs.reflexes.velocity_limit_fraction = 0.0;
+  cs.reflexes.elbow_speed_mps = 0.0;
+  cs.max_joint_speed_rad_s = 100.0;
+  const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 1, 200.0), {}, cs);
+  reflex_cases::report_reflex("runaway_tcp", r);
+  expect_stop(r, FaultReason::tcp_speed_limit, kFaultAt, 300.0, 1000.0);
+}
+
+TEST_F(FaultCampaign, RunawayShoulderIsAnElbowSpeedLimit) {
+  // The same runaway with the TCP reflex off instead of the elbow's: the elbow's speed trips.
+  control::ControllerSettings<double> cs;
+  cs.reflexes.tracking_error_rad = 0.0;
+  cs.reflexes.velocity_limit_fraction = 0.0;
+  cs.reflexes.tcp_speed_mps = 0.0;
+  cs.max_joint_speed_rad_s = 100.0;
+  const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 1, 200.0), {}, cs);
+  reflex_cases::report_reflex("runaway_elbow", r);
+  expect_stop(r, FaultReason::elbow_speed_limit, kFaultAt, 300.0, 800.0);
+}
+
+TEST(FaultCampaignTorque, RunawayDriveBeyondTheJointRatingIsATorqueLimit) {
+  // A drive whose own limit is above the joint's rating (the plant does not saturate) adds 20 N m to
+  // joint 7's command: the measured torque passes 1.05 x 12 N m.
+  sim::SimConfig sc;
+  sc.plant.actuator.saturate_torque = false;
+  Campaign campaign(sc);
+  const Outcome r = campaign.run(window(FaultKind::drive_offset, 0.0, 6, 20.0));
+  reflex_cases::report_reflex("runaway_torque", r);
+  expect_stop(r, FaultReason::joint_torque_limit, kFaultAt, 5.0, 400.0);
 }
 
 }  // namespace

@@ -43,18 +43,18 @@ struct ReflexSettings {
   Scalar torque_limit_fraction = Scalar(1.05);
   // Trip when |q_i - q_cmd_i| exceeds this (rad): the measured position against the previous tick's
   // commanded one.
-  Scalar tracking_error_rad = Scalar(0.1);
+  Scalar tracking_error_rad = Scalar(0.05);
   // Trip when the TCP or the elbow (the origin of frame 4, the joint-4 axis) moves faster than this
   // (m/s). 1.7 m/s is the Panda's Cartesian translation limit (Franka's datasheet). Franka publishes no
   // Cartesian elbow limit; the same bound is used for the elbow.
   Scalar tcp_speed_mps = Scalar(1.7);
   Scalar elbow_speed_mps = Scalar(1.7);
   // Trip when the estimated external torque |r_i| exceeds collision_torque_nm_i (N m); 0 turns a joint off.
-  // Franka's own default collision thresholds are 10 to 20 N m; the observer's estimate stays below
-  // 0.2 N m on a normal throw (the model is the plant's), so the lower end of that range is used.
+  // Franka's own default collision thresholds are 10 to 20 N m; the lower end of that range (the
+  // observer's estimate on a normal throw is far below it: docs/faults.md).
   JV collision_torque_nm = (JV() << Scalar(10), Scalar(10), Scalar(10), Scalar(10), Scalar(5), Scalar(5), Scalar(5))
                                .finished();
-  Scalar observer_gain_per_s = Scalar(50);  // K, 1/s: the observer's bandwidth
+  Scalar observer_gain_per_s = Scalar(100);  // K, 1/s: the observer's bandwidth (63 % of a step in 1/K)
 };
 
 // True when every threshold is finite and none is negative (the position margin may be). Failure: false.
