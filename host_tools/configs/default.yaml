@@ -37,6 +37,15 @@ controller:
     kp: [400, 400, 400, 400, 400, 400, 400]   # 1/s^2
     kd: [40, 40, 40, 40, 40, 40, 40]          # 1/s
     friction_compensation: true
+  reflexes:                     # checks on the measured joint state and torque, each a safe stop (docs/faults.md); 0: off; limits trip 5 % beyond the published ones
+    position_margin_rad: 0.01   # rad: a joint beyond q_min - margin or q_max + margin -> joint_position_limit
+    velocity_limit_fraction: 1.05   # |qd_i| > this x qd_max_i -> joint_velocity_limit
+    torque_limit_fraction: 1.05     # |tau_i| > this x tau_max_i (measured) -> joint_torque_limit
+    tracking_error_rad: 0.05    # rad: |q_i - q_cmd_i| beyond this -> tracking_error
+    tcp_speed_mps: 1.785        # m/s: 1.05 x the Panda's Cartesian limit 1.7 m/s (Franka's datasheet) -> tcp_speed_limit
+    elbow_speed_mps: 1.785      # m/s: the same bound on the elbow (frame 4 origin) -> elbow_speed_limit
+    collision_torque_nm: [10, 10, 10, 10, 5, 5, 5]   # N m: the momentum observer's external torque -> collision
+    observer_gain_per_s: 100    # 1/s: the observer's bandwidth
 
 intercept:                      # where and when the hand meets the ball (control/intercept.hpp)
   shoulder_m: [0, 0, 0.333]     # m, centre of the reachable shell

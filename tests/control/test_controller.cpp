@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "retro/control/catching_controller.hpp"
 #include "retro/control/ddp_catch_planner.hpp"
@@ -70,11 +72,17 @@ struct RunResult {
   control::ControllerStats stats{};
 };
 
-RunResult run(World& w, Method method, Ball ball, std::uint64_t seed, bool check_alloc) {
+template <typename W>
+RunResult run(W& w, Method method, Ball ball, std::uint64_t seed, bool check_alloc) {
   control::ControllerSettings<double> cs;
   cs.method = method;
   // the ideal kinematic arm below goes where it is commanded: the position interface
   cs.command_interface = control::CommandInterface::position;
+  // The Cartesian-speed reflexes watch a real arm; this arm executes whatever a method commands, and the
+  // baseline methods command hand speeds beyond the Panda's limit on these throws (on the plant the
+  // sweep counts how often: docs/faults.md). Here only the reaching is tested.
+  cs.reflexes.tcp_speed_mps = 0.0;
+  cs.reflexes.elbow_speed_mps = 0.0;
   control::InterceptSettings<double> is;
   belief::BallTrackerModel<double> tm;
   tm.settings.measurement_sigma_m = 0.002;
@@ -226,6 +234,127 @@ TEST(Controller, FaultsEndInSafeStop) {
   bad.control_period_s = -1.0;
   EXPECT_FALSE(w.ctrl->configure(bad, {}, {}));
   EXPECT_EQ(w.ctrl->state(), ControllerState::safe_stop);
+}
+
+// A planner whose RETRO adjustment fails part-way and leaves the executing plan corrupted (a NaN in its
+// last node), as a bug or a flipped bit in the adjustment would: everything else is the real planner.
+struct CorruptingPlanner {
+  using Scalar = double;
+  static constexpr int NX = Planner::NX;
+  static constexpr int NU = Planner::NU;
+  static constexpr int kHorizon = Planner::kHorizon;
+  using BeliefT = belief::BeliefTrajectory<double, kHorizon>;
+  using PlanT = control::Plan<double, NX, NU, kHorizon>;
+  Planner& inner;
+  int adjustments = 0;
+  control::PlannerStatus begin(const JV& q, const JV& qd, double t0, const BeliefT& b,
+                               const control::Intercept<double>& ic, control::SolveKind kind) noexcept {
+    return inner.begin(q, qd, t0, b, ic, kind);
+  }
+  control::PlannerStatus iterate(int n) noexcept { return inner.iterate(n); }
+  bool export_plan(PlanT& plan) noexcept { return inner.export_plan(plan); }
+  control::PlannerStatus adjust(Method, const BeliefT&, const control::Intercept<double>&, double, PlanT& plan) noexcept {
+    ++adjustments;
+    plan.x[kHorizon](0) = std::numeric_limits<double>::quiet_NaN();
+    return control::PlannerStatus::failed;
+  }
+  [[nodiscard]] Vec<double, NX> state_of(const JV& q, const JV& qd, const Vec3<double>& p) const noexcept {
+    return inner.state_of(q, qd, p);
+  }
+  [[nodiscard]] bool linearisation_stale() const noexcept { return false; }
+  // what run() prints with RETRO_TEST_VERBOSE
+  [[nodiscard]] ddp::SolverStatus last_solver_status() const noexcept { return inner.last_solver_status(); }
+  [[nodiscard]] const auto& solution() const noexcept { return inner.solution(); }
+  [[nodiscard]] adjust::AdjustStatus last_adjust_status() const noexcept { return inner.last_adjust_status(); }
+};
+
+struct CorruptingWorld {
+  model::ArmModel<double> arm = model::make_panda<double>();
+  model::ArmData<double> data{};
+  std::unique_ptr<Planner> real = std::make_unique<Planner>(arm);
+  std::unique_ptr<CorruptingPlanner> planner = std::make_unique<CorruptingPlanner>(CorruptingPlanner{*real});
+  std::unique_ptr<control::CatchingController<CorruptingPlanner, model::ArmModel<double>, model::ArmData<double>>> ctrl =
+      std::make_unique<control::CatchingController<CorruptingPlanner, model::ArmModel<double>, model::ArmData<double>>>(
+          *planner, arm, data);
+};
+
+TEST(Controller, CorruptedPlanIsPlanInvalid) {
+  // The first adjustment corrupts the executing plan: the controller stops on that tick with
+  // plan_invalid (logged), and every command stays finite.
+  const Ball b = make_throw(Eigen::Vector3d(3.0, 0.1, 1.3), Eigen::Vector3d(0.5, 0.0, 0.55), 0.9);
+  CorruptingWorld w;
+  const RunResult r = run(w, Method::retro_sensitivity, b, 5, false);
+  EXPECT_GT(w.planner->adjustments, 0);
+  EXPECT_EQ(r.final_state, ControllerState::safe_stop);
+  EXPECT_EQ(w.ctrl->fault(), control::FaultReason::plan_invalid);
+  ASSERT_TRUE(w.ctrl->events().has_fault());
+  EXPECT_EQ(w.ctrl->events().first_fault().fault, control::FaultReason::plan_invalid);
+  EXPECT_EQ(r.stats.adjustments, 0u);
+}
+
+// A velocity sample that is finite but absurd (1e155 rad/s, a corrupted frame that passes the NaN check)
+// makes the computed torque overflow. The velocity and Cartesian-speed reflexes see it first
+// (joint_velocity_limit); with them off, the inner law's own check stops with tracking_law_failure.
+// Either way the torque sent is the previous one, finite.
+TEST(Controller, OverflowingTorqueIsATrackingLawFailure) {
+  for (const bool reflexes_on : {true, false}) {
+    World w;
+    control::ControllerSettings<double> cs;
+    cs.command_interface = control::CommandInterface::torque;
+    if (!reflexes_on) {
+      cs.reflexes.velocity_limit_fraction = 0.0;
+      cs.reflexes.tcp_speed_mps = 0.0;
+      cs.reflexes.elbow_speed_mps = 0.0;
+    }
+    ASSERT_TRUE(w.ctrl->configure(cs, {}, {}));
+    control::TickInput<double> in;
+    control::TickOutput<double> out;
+    in.q = cs.q_home;
+    for (int k = 0; k < 5; ++k) {
+      in.now_s = k * 1e-3;
+      in.joint_stamp_s = in.now_s;
+      w.ctrl->tick(in, out);
+    }
+    ASSERT_EQ(out.state, ControllerState::idle);
+    const JV before = out.value;
+    in.qd(1) = 1e155;
+    in.now_s += 1e-3;
+    in.joint_stamp_s = in.now_s;
+    w.ctrl->tick(in, out);
+    EXPECT_EQ(out.state, ControllerState::safe_stop);
+    EXPECT_EQ(out.fault, reflexes_on ? control::FaultReason::joint_velocity_limit
+                                     : control::FaultReason::tracking_law_failure);
+    EXPECT_TRUE(out.request_quick_stop);
+    ASSERT_TRUE(all_finite(out.value));
+    EXPECT_LE((out.value - before).cwiseAbs().maxCoeff(), cs.limits.dtau_max.maxCoeff() * 1e-3 + 1e-12)
+        << "the torque ramps from the previous one at the rate limit";
+  }
+}
+
+// Settings that fail validate_settings() (a negative period, a negative reflex threshold, a non-finite
+// collision threshold) leave the controller in safe_stop with invalid_settings from configure() on; a
+// tick then sends a finite hold command and asks for the quick stop.
+TEST(Controller, InvalidSettingsAreASafeStop) {
+  World w;
+  const control::ControllerSettings<double> good;
+  std::vector<control::ControllerSettings<double>> bad(3, good);
+  bad[0].control_period_s = -1.0;
+  bad[1].reflexes.tcp_speed_mps = -1.0;
+  bad[2].reflexes.collision_torque_nm(3) = std::numeric_limits<double>::infinity();
+  for (const auto& cs : bad) {
+    EXPECT_FALSE(w.ctrl->configure(cs, {}, {}));
+    EXPECT_EQ(w.ctrl->state(), ControllerState::safe_stop);
+    EXPECT_EQ(w.ctrl->fault(), control::FaultReason::invalid_settings);
+    control::TickInput<double> in;
+    control::TickOutput<double> out;
+    in.q = good.q_home;
+    w.ctrl->tick(in, out);
+    EXPECT_EQ(out.fault, control::FaultReason::invalid_settings);
+    EXPECT_TRUE(out.request_quick_stop);
+    EXPECT_TRUE(all_finite(out.value));
+  }
+  EXPECT_TRUE(w.ctrl->configure(good, {}, {}));
+  EXPECT_EQ(w.ctrl->state(), ControllerState::idle);
 }
 
 // The inner computed-torque law against the model's own inverse dynamics identity: with zero

@@ -101,7 +101,9 @@ TEST(SweepCommand, RowsEqualRetroSimRunsOfTheSameThrows) {
     EXPECT_EQ(row[t.col("scenario")], j["scenario"].get<std::string>());
     EXPECT_EQ(row[t.col("caught")], j["caught"].get<bool>() ? "1" : "0");
     for (const char* k : {"miss_distance_m", "intercept_time_s", "cost", "control_cost", "relative_speed_mps", "regret",
-                          "control_cost_difference"})
+                          "control_cost_difference", "peak_tcp_speed_mps", "peak_elbow_speed_mps",
+                          "peak_joint_velocity_fraction", "peak_joint_torque_fraction", "peak_tracking_error_rad",
+                          "peak_external_torque_nm"})
       EXPECT_EQ(std::stod(row[t.col(k)]), j[k].get<double>()) << k << " throw " << i << " " << row[c_method];
     for (const char* k : {"adjustments", "replans"})
       EXPECT_EQ(std::stoul(row[t.col(k)]), j[k].get<unsigned>()) << k;
@@ -210,7 +212,7 @@ TEST(SweepCommand, BadArgumentsAndMalformedTablesNameFileLineAndField) {
   expect_merge_error(with_field(0, "method", "nonsense"), bad + ":2: method: unknown method 'nonsense'");
   expect_merge_error(with_field(1, "job", "-1"), bad + ":3: job: expected an integer");
   expect_merge_error(with_field(0, "horizon_steps", "0"), bad + ":2: horizon_steps: expected at least 1 knot, got 0");
-  expect_merge_error(lines[0] + "\n" + lines[1] + "\n1,0,0\n", bad + ":3: row: expected 25 fields, got 3");
+  expect_merge_error(lines[0] + "\n" + lines[1] + "\n1,0,0\n", bad + ":3: row: expected 31 fields, got 3");
   std::string header = lines[0];
   header.replace(header.find("caught"), 6, "catched");
   expect_merge_error(header + "\n" + lines[1] + "\n", bad + ":1: header: expected column 'caught' (column 11), got 'catched'");

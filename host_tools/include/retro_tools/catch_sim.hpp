@@ -157,8 +157,23 @@ struct ThrowSummary {
   std::string status;            // how the run ended (runner status, or the controller fault)
   std::string controller_state;  // the controller's final state
   double relative_speed_mps = 0; // ball speed relative to the TCP at the closest approach
+  // What the arm did, from the measured joint state over the whole run (the controller's reflex monitor,
+  // control/reflexes.hpp): peaks of the TCP and elbow speed, of |qd_i| / qd_max_i and |tau_i| / tau_max_i,
+  // of the tracking error and of the collision observer's external-torque estimate.
+  double peak_tcp_speed_mps = 0;
+  double peak_elbow_speed_mps = 0;
+  double peak_joint_velocity_fraction = 0;
+  double peak_joint_torque_fraction = 0;
+  double peak_tracking_error_rad = 0;
+  double peak_external_torque_nm = 0;
   std::optional<CanSummary> can; // ArmBackend::can: the bus side of the run
 };
+
+// The Panda's published limits the executed motion is judged against: 1.7 m/s Cartesian translation
+// (Franka's datasheet; used for the elbow as well), and the joint velocity and torque limits.
+inline constexpr double kPandaCartesianSpeedLimitMps = 1.7;
+// True when the run's peaks stayed inside those limits (TCP and elbow speed, joint velocity and torque).
+[[nodiscard]] bool within_panda_limits(const ThrowSummary& s);
 
 // One closed-loop throw. Cost: J = integral of r/2 |qdd_cmd|^2 dt over the run up to the intercept
 // time (the control effort, control_cost) + the catch problem's terminal cost on the measured joint

@@ -4,10 +4,12 @@
 //
 //   job, point, throw, seed, method, kl_threshold, eta, noise_std_m,         which run (the sweep's job index)
 //   horizon_steps,                                                           and its parameter point
-//   scenario, caught, miss_distance_m, ..., controller_state, status         the ThrowSummary (retro sim --json)
+//   scenario, caught, miss_distance_m, ..., controller_state, status,        the ThrowSummary (retro sim --json)
+//   peak_tcp_speed_mps, ..., peak_external_torque_nm                         with the measured peaks
 //
 // Tables written before horizon_steps existed (the same columns without it) are still read: every run then
-// had the compile-time T = 50 (kDefaultCatchHorizon), which is what their rows get.
+// had the compile-time T = 50 (kDefaultCatchHorizon), which is what their rows get. Tables written before
+// the measured peaks (ending at status) are read with the peaks 0.
 // `caught` is 1 or 0; `regret` and `control_cost_difference` are empty when the table has no oracle row
 // for the same throw and parameter point. Numbers are written in round-trip form (%.17g), so reading and
 // writing a table again gives the same bytes. Fields containing ',' or '"' are quoted ("" for a quote).

@@ -48,6 +48,12 @@ nlohmann::json to_json(const ThrowSummary& s) {
   j["relative_speed_mps"] = s.relative_speed_mps;
   j["controller_state"] = s.controller_state;
   j["status"] = s.status;
+  j["peak_tcp_speed_mps"] = s.peak_tcp_speed_mps;
+  j["peak_elbow_speed_mps"] = s.peak_elbow_speed_mps;
+  j["peak_joint_velocity_fraction"] = s.peak_joint_velocity_fraction;
+  j["peak_joint_torque_fraction"] = s.peak_joint_torque_fraction;
+  j["peak_tracking_error_rad"] = s.peak_tracking_error_rad;
+  j["peak_external_torque_nm"] = s.peak_external_torque_nm;
   if (s.can) {
     const auto& c = *s.can;
     j["can"] = {{"mode", c.mode},
@@ -81,6 +87,10 @@ void print_human(const ThrowSummary& s) {
               s.tick_us_max, s.compute_ms_total, s.status.c_str());
   if (s.regret) std::printf("; regret %.4g, control-cost difference %.4g", *s.regret, *s.control_cost_difference);
   std::printf("\n");
+  std::printf("%-24s executed peaks: TCP %.2f m/s, elbow %.2f m/s, joint velocity %.2f and torque %.2f of the limits "
+              "(%s the Panda's limits)\n",
+              "", s.peak_tcp_speed_mps, s.peak_elbow_speed_mps, s.peak_joint_velocity_fraction,
+              s.peak_joint_torque_fraction, within_panda_limits(s) ? "within" : "OUTSIDE");
   if (s.can) {
     const auto& c = *s.can;
     std::printf("%-24s CAN %s%s over %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus "

@@ -67,16 +67,23 @@ bool parse_shard(const std::string& s, std::uint64_t& i, std::uint64_t& n) {
 
 void print_method_summary(const std::vector<SweepRow>& rows) {
   std::map<std::string, std::pair<int, int>> per_method;  // caught, total
+  std::map<std::string, int> within;                       // caught within the Panda's limits
+  std::map<std::string, std::map<std::string, int>> stops;  // safe stops per reason
   std::vector<std::string> order;
   for (const auto& r : rows) {
     auto [it, inserted] = per_method.emplace(r.summary.method, std::pair<int, int>{0, 0});
     if (inserted) order.push_back(r.summary.method);
     it->second.second += 1;
     it->second.first += r.summary.caught ? 1 : 0;
+    if (r.summary.caught && retro::tools::within_panda_limits(r.summary)) ++within[r.summary.method];
+    if (r.summary.status.rfind("safe_stop:", 0) == 0) ++stops[r.summary.method][r.summary.status.substr(10)];
   }
   for (const auto& m : order) {
     const auto& [c, n] = per_method[m];
-    std::printf("  %-18s caught %d of %d (%.1f%%)\n", m.c_str(), c, n, 100.0 * c / n);
+    std::printf("  %-18s caught %d of %d (%.1f%%), %d of them within the Panda's limits", m.c_str(), c, n,
+                100.0 * c / n, within[m]);
+    for (const auto& [reason, count] : stops[m]) std::printf("; safe stop %s: %d", reason.c_str(), count);
+    std::printf("\n");
   }
 }
 

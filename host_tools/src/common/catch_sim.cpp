@@ -239,6 +239,16 @@ void read_config(Section& top, CatchConfig& c) {
     tr.vector<7>("kd", k.tracking.kd);
     tr.boolean("friction_compensation", k.tracking.friction_compensation);
     tr.finish();
+    auto rf = s.sub("reflexes");  // control/reflexes.hpp; 0 turns a reflex off
+    rf.number("position_margin_rad", k.reflexes.position_margin_rad, -1.0, 1.0);
+    rf.number("velocity_limit_fraction", k.reflexes.velocity_limit_fraction, 0.0, 10.0);
+    rf.number("torque_limit_fraction", k.reflexes.torque_limit_fraction, 0.0, 10.0);
+    rf.number("tracking_error_rad", k.reflexes.tracking_error_rad, 0.0, 10.0);
+    rf.number("tcp_speed_mps", k.reflexes.tcp_speed_mps, 0.0, 100.0);
+    rf.number("elbow_speed_mps", k.reflexes.elbow_speed_mps, 0.0, 100.0);
+    rf.vector<7>("collision_torque_nm", k.reflexes.collision_torque_nm);
+    rf.number("observer_gain_per_s", k.reflexes.observer_gain_per_s, 0.0, 10000.0, true);
+    rf.finish();
     s.finish();
   }
   {
@@ -620,6 +630,13 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   const auto& st = world.controller->stats();
   s.adjustments = st.adjustments;
   s.replans = st.replans;
+  const control::ReflexPeaks<double>& pk = world.controller->reflex_peaks();
+  s.peak_tcp_speed_mps = pk.tcp_speed_mps;
+  s.peak_elbow_speed_mps = pk.elbow_speed_mps;
+  s.peak_joint_velocity_fraction = pk.velocity_fraction;
+  s.peak_joint_torque_fraction = pk.torque_fraction;
+  s.peak_tracking_error_rad = pk.tracking_error_rad;
+  s.peak_external_torque_nm = pk.external_torque_nm;
   s.intercept_time_s = world.controller->has_intercept() ? world.controller->intercept().time_s : 0.0;
   if (!inst.tick_us_.empty()) {
     std::vector<double> v = inst.tick_us_;
@@ -657,6 +674,11 @@ ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg,
 }
 
 }  // namespace
+
+bool within_panda_limits(const ThrowSummary& s) {
+  return s.peak_tcp_speed_mps <= kPandaCartesianSpeedLimitMps && s.peak_elbow_speed_mps <= kPandaCartesianSpeedLimitMps &&
+         s.peak_joint_velocity_fraction <= 1.0 && s.peak_joint_torque_fraction <= 1.0;
+}
 
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,

@@ -105,6 +105,7 @@ class RowReader {
 
 // Where horizon_steps sits in sweep_columns (with the other parameter columns).
 constexpr std::size_t kHorizonColumn = 8;
+constexpr std::size_t kPeakColumns = 6;  // the measured peaks: the last columns (sweep_columns)
 
 std::vector<std::string> legacy_sweep_columns() {
   std::vector<std::string> c = sweep_columns();
@@ -112,13 +113,23 @@ std::vector<std::string> legacy_sweep_columns() {
   return c;
 }
 
+namespace {
+// The same columns without the measured peaks (tables written before them end at `status`).
+std::vector<std::string> without_peaks(std::vector<std::string> c) {
+  c.resize(c.size() - kPeakColumns);
+  return c;
+}
+}  // namespace
+
 std::vector<std::string> sweep_columns() {
   return {"job",          "point",        "throw",          "seed",
           "method",       "kl_threshold", "eta",            "noise_std_m",
           "horizon_steps", "scenario",     "caught",       "miss_distance_m", "intercept_time_s",
           "adjustments",  "replans",      "tick_us_median", "tick_us_max",
           "compute_ms_total", "regret",   "control_cost_difference", "cost",
-          "control_cost", "relative_speed_mps", "controller_state", "status"};
+          "control_cost", "relative_speed_mps", "controller_state", "status",
+          "peak_tcp_speed_mps", "peak_elbow_speed_mps", "peak_joint_velocity_fraction",
+          "peak_joint_torque_fraction", "peak_tracking_error_rad", "peak_external_torque_nm"};
 }
 
 std::string write_sweep_table(const std::string& path, const std::vector<SweepRow>& rows) {
@@ -139,7 +150,9 @@ std::string write_sweep_table(const std::string& path, const std::vector<SweepRo
         << num(s.compute_ms_total) << ',' << (s.regret ? num(*s.regret) : "") << ','
         << (s.control_cost_difference ? num(*s.control_cost_difference) : "") << ',' << num(s.cost) << ','
         << num(s.control_cost) << ',' << num(s.relative_speed_mps) << ',' << quote(s.controller_state) << ','
-        << quote(s.status) << '\n';
+        << quote(s.status) << ',' << num(s.peak_tcp_speed_mps) << ',' << num(s.peak_elbow_speed_mps) << ','
+        << num(s.peak_joint_velocity_fraction) << ',' << num(s.peak_joint_torque_fraction) << ','
+        << num(s.peak_tracking_error_rad) << ',' << num(s.peak_external_torque_nm) << '\n';
     }
     f.flush();
     if (!f) {
@@ -164,8 +177,11 @@ std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& row
   if (!split_csv(line, fields)) return path + ":1: header: unterminated quote";
   // a table from before horizon_steps: the same columns without it; anything else is checked against
   // (and its messages name) the current columns
-  const bool legacy = fields == legacy_sweep_columns();
-  const auto cols = legacy ? legacy_sweep_columns() : sweep_columns();
+  // and a table from before the measured peaks: the same without the last kPeakColumns (read as 0)
+  const bool pre_peak = fields == without_peaks(sweep_columns()) || fields == without_peaks(legacy_sweep_columns());
+  const bool legacy = fields == legacy_sweep_columns() || fields == without_peaks(legacy_sweep_columns());
+  const auto base = legacy ? legacy_sweep_columns() : sweep_columns();
+  const auto cols = pre_peak ? without_peaks(base) : base;
   for (std::size_t i = 0; i < cols.size(); ++i) {
     if (i >= fields.size())
       return path + ":1: header: missing column '" + cols[i] + "' (column " + std::to_string(i + 1) + ")";
@@ -223,6 +239,14 @@ std::string read_sweep_table(const std::string& path, std::vector<SweepRow>& row
       s.relative_speed_mps = rd.number(k++);
       s.controller_state = rd.text(k++);
       s.status = rd.text(k++);
+      if (!pre_peak) {
+        s.peak_tcp_speed_mps = rd.number(k++);
+        s.peak_elbow_speed_mps = rd.number(k++);
+        s.peak_joint_velocity_fraction = rd.number(k++);
+        s.peak_joint_torque_fraction = rd.number(k++);
+        s.peak_tracking_error_rad = rd.number(k++);
+        s.peak_external_torque_nm = rd.number(k++);
+      }
     } catch (const FieldError& e) {
       return e.message;
     }

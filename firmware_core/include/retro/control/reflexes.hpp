@@ -37,6 +37,9 @@ struct ReflexSettings {
   // never leave [q_min, q_max]; the margin allows the tracking overshoot at a limit; negative trips
   // inside the limits.
   Scalar position_margin_rad = Scalar(0.01);
+  // Every limit reflex trips 5 % beyond the published limit: a plan may ride at a limit (the planner's
+  // bounds are the limits), and what the arm executes overshoots it by a little; more than that is the
+  // arm doing what no command asked for.
   // Trip when |qd_i| > velocity_limit_fraction qd_max_i (measured).
   Scalar velocity_limit_fraction = Scalar(1.05);
   // Trip when |tau_i| > torque_limit_fraction tau_max_i (measured; needs TickInput::tau_valid).
@@ -45,10 +48,10 @@ struct ReflexSettings {
   // commanded one.
   Scalar tracking_error_rad = Scalar(0.05);
   // Trip when the TCP or the elbow (the origin of frame 4, the joint-4 axis) moves faster than this
-  // (m/s). 1.7 m/s is the Panda's Cartesian translation limit (Franka's datasheet). Franka publishes no
-  // Cartesian elbow limit; the same bound is used for the elbow.
-  Scalar tcp_speed_mps = Scalar(1.7);
-  Scalar elbow_speed_mps = Scalar(1.7);
+  // (m/s): 1.05 x 1.7 m/s, the Panda's Cartesian translation limit (Franka's datasheet). Franka publishes
+  // no Cartesian elbow limit; the same bound is used for the elbow.
+  Scalar tcp_speed_mps = Scalar(1.785);
+  Scalar elbow_speed_mps = Scalar(1.785);
   // Trip when the estimated external torque |r_i| exceeds collision_torque_nm_i (N m); 0 turns a joint off.
   // Franka's own default collision thresholds are 10 to 20 N m; the lower end of that range (the
   // observer's estimate on a normal throw is far below it: docs/faults.md).
