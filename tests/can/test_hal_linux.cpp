@@ -171,12 +171,21 @@ TEST(BallPacket, Crc32CheckValueAndLayout) {
 namespace {
 class UdpSender {
  public:
-  explicit UdpSender(std::uint16_t port) {
+  // Sends to 127.0.0.1:port from `from` (an address of the loopback net, any free port).
+  explicit UdpSender(std::uint16_t port, const char* from = "127.0.0.1") {
     fd_ = socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in self{};
+    self.sin_family = AF_INET;
+    inet_pton(AF_INET, from, &self.sin_addr);
+    bind(fd_, reinterpret_cast<sockaddr*>(&self), sizeof self);
+    socklen_t len = sizeof self;
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&self), &len);
+    port_ = ntohs(self.sin_port);
     a_.sin_family = AF_INET;
     a_.sin_port = htons(port);
     inet_pton(AF_INET, "127.0.0.1", &a_.sin_addr);
   }
+  [[nodiscard]] std::uint16_t port() const { return port_; }
   ~UdpSender() { close(fd_); }
   void send(const void* p, std::size_t n) { sendto(fd_, p, n, 0, reinterpret_cast<sockaddr*>(&a_), sizeof a_); }
   void send(const BallPacket& b) {
@@ -187,6 +196,7 @@ class UdpSender {
 
  private:
   int fd_ = -1;
+  std::uint16_t port_ = 0;
   sockaddr_in a_{};
 };
 }  // namespace
@@ -205,7 +215,7 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
   auto packet = [&](std::uint32_t seq, double x) {
     BallPacket b{};
     b.sequence = seq;
-    b.stamp_ns = clock.t - 1'000'000;
+    b.stamp_ns = clock.t - 50'000'000 + 1'000'000 * static_cast<Nanoseconds>(seq);  // one frame per ms
     b.x = x;
     b.y = 0.5;
     b.z = 1.0;
@@ -213,7 +223,7 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
     return b;
   };
   tx.send(packet(10, 1.0));                       // ok
-  tx.send(packet(11, 1.1));                       // ok
+  tx.send(packet(11, 1.05));                      // ok
   tx.send(packet(11, 1.2));                       // repeated sequence: out of order
   tx.send(packet(9, 1.2));                        // older: out of order
   tx.send(packet(12, 100.0));                     // out of range
@@ -227,14 +237,14 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
   tx.send(raw, 60);                               // long
   raw[21] ^= 0x40;
   tx.send(raw, 48);                               // checksum
-  tx.send(packet(16, 1.3));                       // ok
+  tx.send(packet(16, 1.25));                      // ok
   usleep(20000);
   ASSERT_EQ(sensor.read(out, 16, n), Status::ok);
   ASSERT_EQ(n, 3u);
   EXPECT_EQ(out[0].sequence, 10u);
   EXPECT_EQ(out[1].sequence, 11u);
   EXPECT_EQ(out[2].sequence, 16u);
-  EXPECT_DOUBLE_EQ(out[2].position_m.x(), 1.3);
+  EXPECT_DOUBLE_EQ(out[2].position_m.x(), 1.25);
   const UdpBallCounters& k = sensor.counters();
   EXPECT_EQ(k.out_of_order, 2u);
   EXPECT_EQ(k.out_of_range, 2u);
@@ -244,7 +254,7 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
   EXPECT_EQ(k.bad_checksum, 1u);
   EXPECT_EQ(sensor.dropped(), 8u);
   // Overflow: more than the caller's capacity -> the newest are returned, the rest counted.
-  for (std::uint32_t s = 20; s < 30; ++s) tx.send(packet(s, 0.1));
+  for (std::uint32_t s = 20; s < 30; ++s) tx.send(packet(s, 1.25));
   usleep(20000);
   ASSERT_EQ(sensor.read(out, 4, n), Status::ok);
   ASSERT_EQ(n, 4u);
@@ -261,5 +271,83 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
   EXPECT_EQ(n, 1u);
   UdpBallSensorConfig bad = c;
   bad.address = "not an address";
+  EXPECT_EQ(sensor.open(bad), Status::invalid_argument);
+}
+
+// Only the configured camera (address and port) is heard: a second sender on the camera's host and one
+// on another loopback address are counted as foreign and never reach the controller. The sequence rule
+// lets the real camera through after a jump ahead (a forged far-ahead sequence number) and after a
+// restart (sequence back to 0): both have newer stamps. A repeated frame is out of order, a position
+// that would need 100 m/s is implausible, and a flood trips the sensor until it is opened again.
+TEST(UdpBallSensor, HearsOnlyTheCameraRecoversItsSequenceAndTripsOnAFlood) {
+  ScriptedClock clock;
+  UdpBallSensor sensor(clock);
+  UdpBallSensorConfig c{};
+  c.port = 0;
+  ASSERT_EQ(sensor.open(c), Status::ok);
+  UdpSender camera(sensor.port());
+  UdpSender neighbour(sensor.port());              // same host, other port
+  UdpSender intruder(sensor.port(), "127.0.0.2");  // other address
+  c.camera_address = "127.0.0.1";
+  c.camera_port = camera.port();
+  c.port = sensor.port();
+  sensor.close();
+  ASSERT_EQ(sensor.open(c), Status::ok);
+  BallObservation out[16];
+  std::size_t n = 0;
+  Nanoseconds stamp = clock.t - 40'000'000;
+  auto packet = [&](std::uint32_t seq, double x) {
+    BallPacket b{};
+    b.sequence = seq;
+    b.stamp_ns = (stamp += 1'000'000);
+    b.x = x;
+    b.y = 0.2;
+    b.z = 1.0;
+    b.valid = true;
+    return b;
+  };
+  camera.send(packet(100, 1.00));
+  neighbour.send(packet(101, 1.01));
+  intruder.send(packet(102, 1.02));
+  camera.send(packet(101, 1.01));
+  camera.send(packet(101 + 0x7FFFFFFFu, 1.02));  // a jump ahead by 2^31 - 1 (from the camera's address)
+  camera.send(packet(102, 1.03));                // the real camera again: newer stamp, accepted
+  camera.send(packet(0, 1.04));                  // a camera restart
+  camera.send(packet(1, 1.05));
+  BallPacket again = packet(1, 1.05);
+  again.stamp_ns = stamp - 1'000'000;            // the same frame twice
+  camera.send(again);
+  camera.send(packet(2, 1.35));                  // 0.3 m in 2 ms: 150 m/s
+  camera.send(packet(3, 1.06));
+  usleep(20000);
+  ASSERT_EQ(sensor.read(out, 16, n), Status::ok);
+  ASSERT_EQ(n, 7u);
+  const std::uint32_t expected[] = {100, 101, 101 + 0x7FFFFFFFu, 102, 0, 1, 3};
+  for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(out[i].sequence, expected[i]) << i;
+  const UdpBallCounters& k = sensor.counters();
+  EXPECT_EQ(k.foreign_source, 2u);
+  EXPECT_EQ(k.resyncs, 3u);  // the jump, the camera after it, the restart
+  EXPECT_EQ(k.out_of_order, 1u);
+  EXPECT_EQ(k.implausible, 1u);
+  EXPECT_FALSE(sensor.tripped());
+  // A flood: more than flood_limit datagrams in one read trips; it stays tripped until open().
+  const BallPacket flood = packet(4, 1.06);
+  for (std::size_t i = 0; i <= c.flood_limit; ++i) intruder.send(flood);
+  usleep(20000);
+  EXPECT_EQ(sensor.read(out, 16, n), Status::io_error);
+  EXPECT_EQ(n, 0u);
+  EXPECT_TRUE(sensor.tripped());
+  EXPECT_EQ(sensor.counters().flood_trips, 1u);
+  camera.send(packet(5, 1.07));
+  usleep(10000);
+  EXPECT_EQ(sensor.read(out, 16, n), Status::io_error);
+  sensor.close();
+  ASSERT_EQ(sensor.open(c), Status::ok);
+  camera.send(packet(6, 1.08));
+  usleep(10000);
+  ASSERT_EQ(sensor.read(out, 16, n), Status::ok);
+  EXPECT_EQ(n, 1u);
+  UdpBallSensorConfig bad = c;
+  bad.camera_address = "not an address";
   EXPECT_EQ(sensor.open(bad), Status::invalid_argument);
 }

@@ -9,9 +9,11 @@
 //   * decode_ball_packet returns one of its statuses; ok only for exactly 48 bytes with the right
 //     magic, version, checksum and zero reserved bits, and then encode_ball_packet(decoded)
 //     reproduces the 48 input bytes exactly (bit for bit, NaN payloads included);
-//   * the sensor never hands out a valid observation with a non-finite or out-of-bound position, a
-//     stamp outside [now - max_age, now + max_future], or a sequence not newer than the previous one;
-//   * every received datagram is counted exactly once (accepted or one drop reason).
+//   * the sensor never hands out a valid observation with a non-finite or out-of-box position, a
+//     stamp outside [now - max_age, now + max_future], or one that breaks the sequence rule (an older
+//     stamp, or the same stamp without a sequence step of 1 .. max_sequence_jump);
+//   * a read fails only when the flood limit tripped the sensor;
+//   * every received datagram is counted exactly once (accepted or one drop reason) until a trip.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -83,6 +85,7 @@ struct Rx {
 struct Expect {
   bool have_last = false;
   std::uint32_t last_sequence = 0;
+  Nanoseconds last_stamp = 0;
 };
 
 void read_and_check(Rx& rx, Expect& e, std::size_t capacity) {
@@ -90,22 +93,30 @@ void read_and_check(Rx& rx, Expect& e, std::size_t capacity) {
   std::size_t count = 0;
   const Nanoseconds now = rx.clock.t;
   const Status s = rx.sensor.read(obs, capacity, count);
-  RETRO_FUZZ_CHECK(s == Status::ok || s == Status::no_data || s == Status::stale);
+  RETRO_FUZZ_CHECK(s == Status::ok || s == Status::no_data || s == Status::stale ||
+                   (s == Status::io_error && rx.sensor.tripped()));
   RETRO_FUZZ_CHECK(count <= capacity && (count > 0) == (s == Status::ok));
   for (std::size_t i = 0; i < count; ++i) {
     const BallObservation& o = obs[i];
     RETRO_FUZZ_CHECK(o.stamp >= now - rx.cfg.max_age && o.stamp <= now + rx.cfg.max_future);
     if (o.valid) {
       RETRO_FUZZ_CHECK(o.position_m.allFinite());
-      RETRO_FUZZ_CHECK(o.position_m.cwiseAbs().maxCoeff() <= rx.cfg.bound_m);
+      for (int k = 0; k < 3; ++k)
+        RETRO_FUZZ_CHECK(o.position_m(k) >= rx.cfg.box_min_m[k] && o.position_m(k) <= rx.cfg.box_max_m[k]);
     }
-    if (e.have_last) RETRO_FUZZ_CHECK(static_cast<std::int32_t>(o.sequence - e.last_sequence) > 0);
+    // the sequence rule: never an older stamp; the same stamp only with a sequence step of 1 .. max_jump
+    if (e.have_last) {
+      RETRO_FUZZ_CHECK(o.stamp >= e.last_stamp);
+      const std::uint32_t step = o.sequence - e.last_sequence;
+      if (o.stamp == e.last_stamp) RETRO_FUZZ_CHECK(step >= 1 && step <= rx.cfg.max_sequence_jump);
+    }
     e.have_last = true;
     e.last_sequence = o.sequence;
+    e.last_stamp = o.stamp;
   }
   const UdpBallCounters& c = rx.sensor.counters();
   RETRO_FUZZ_CHECK(c.received == c.accepted + c.short_packets + c.long_packets + c.bad_header + c.bad_checksum +
-                                     c.stale + c.out_of_order + c.out_of_range);
+                                     c.stale + c.out_of_order + c.out_of_range + c.foreign_source + c.implausible);
 }
 
 }  // namespace
