@@ -1,6 +1,7 @@
 // CANopen master for seven CiA 402 drives. See canopen_master.hpp for the protocol and the safe state.
 #include "retro/hal/linux/canopen_master.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -287,7 +288,10 @@ void CanopenMaster::handle_frame(const CanFrame& f, Nanoseconds now) noexcept {
     case co::FrameKind::sync:
     case co::FrameKind::rpdo:
     case co::FrameKind::sdo_rx:
+      // This master never receives its own frames: these come from a second master (or a tool acting
+      // as one), which can command the drives behind this one's back.
       ++counters_.unexpected_frames;
+      trip(TripReason::foreign_master, axis);
       return;
     case co::FrameKind::unknown: break;
   }
@@ -433,10 +437,12 @@ void CanopenMaster::cycle_input(Nanoseconds now) noexcept {
   for (int i = 0; i < kArmJoints; ++i) {
     AxisRuntime& r = run_[static_cast<std::size_t>(i)];
     const AxisStatus& a = axes_[static_cast<std::size_t>(i)];
-    if (!r.has_command || a.power != ds::PowerState::operation_enabled || target_ != ds::Target::operation_enabled)
+    if (!r.has_command || a.power != ds::PowerState::operation_enabled || target_ != ds::Target::operation_enabled) {
       r.limiter.reset(mode_ == ControlMode::position
                           ? config_.axes[static_cast<std::size_t>(i)].units.position_to_si(a.position_inc)
                           : 0.0);
+      r.limiter_started = false;
+    }
   }
   last_input_ = now;
 }
@@ -448,6 +454,7 @@ void CanopenMaster::reset_limiters() noexcept {
     const AxisUnits& u = config_.axes[static_cast<std::size_t>(i)].units;
     r.limiter.reset(mode_ == ControlMode::position ? u.position_to_si(a.position_inc) : 0.0);
     r.has_command = false;
+    r.limiter_started = false;
   }
 }
 
@@ -479,6 +486,13 @@ void CanopenMaster::cycle_output(Nanoseconds now) noexcept {
       std::int64_t target = 0;
       const bool drive = a.power == ds::PowerState::operation_enabled && target_ == ds::Target::operation_enabled;
       if (drive && r.has_command) {
+        // Position: the limiter starts at the measured position (reset while the axis was held), so the
+        // first target is the measured one moved on by at most the limits. Torque: it starts at the first
+        // command (within the torque range), the holding torque the controller computed: a ramp from
+        // the zero torque of the held axis would let the arm sag under gravity for tens of ms.
+        if (mode_ == ControlMode::torque && !r.limiter_started)
+          r.limiter.reset(std::clamp(r.command, limits(i).value_min, limits(i).value_max));
+        r.limiter_started = true;
         const std::uint64_t before = r.limiter.limited();
         const double v = r.limiter.apply(limits(i), r.command, dt_s);
         counters_.limited_commands += r.limiter.limited() - before;
@@ -501,6 +515,7 @@ void CanopenMaster::cycle_output(Nanoseconds now) noexcept {
         // Hold: the measured position (no jump on enable), zero velocity or torque.
         target = mode_ == ControlMode::position ? a.position_inc : 0;
         r.limiter.reset(mode_ == ControlMode::position ? ac.units.position_to_si(a.position_inc) : 0.0);
+        r.limiter_started = false;
       }
       const std::int64_t values[3] = {cw, static_cast<std::int8_t>(op_mode(mode_)), target};
       CanFrame f{};

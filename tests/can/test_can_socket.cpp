@@ -335,11 +335,11 @@ TEST(SocketCan, CansendWrongLengthPdoTrips) {
   REQUIRE_VCAN();
   VcanRig r;
   ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
-  // Harmless unexpected frames first: a foreign SYNC, an extended frame, an RTR, an LSS frame.
-  ASSERT_EQ(run("cansend vcan0 080# && cansend vcan0 12345678#00 && cansend vcan0 7E5#R && cansend vcan0 7E4#0102"), 0);
+  // Harmless unknown frames first: an extended frame, an RTR, an LSS frame (a foreign SYNC trips:
+  // CanopenMasterSafety.SecondMasterOnTheBusTrips).
+  ASSERT_EQ(run("cansend vcan0 12345678#00 && cansend vcan0 7E5#R && cansend vcan0 7E4#0102"), 0);
   for (int k = 0; k < 5; ++k) r.step();
   EXPECT_EQ(r.master.trip_reason(), hal::TripReason::none);
-  EXPECT_GE(r.master.counters().unexpected_frames, 1u);
   EXPECT_GE(r.master.counters().unknown_frames, 3u);
   ASSERT_EQ(run("cansend vcan0 183#3702"), 0);  // TPDO1 of node 3 with 2 bytes instead of 7
   expect_trip_then_safe(r, hal::TripReason::wrong_length);

@@ -264,6 +264,23 @@ TEST(CanopenMasterSafety, UnknownCobIdFlood) {
   expect_safe_state(r, hal::TripReason::unknown_flood);
 }
 
+// A frame only a master sends (here an RPDO1 to node 3, as a second master would command that drive)
+// trips the safe state; so do a SYNC and an NMT command.
+TEST(CanopenMasterSafety, SecondMasterOnTheBusTrips) {
+  for (const std::uint32_t id : {0x203u, 0x080u, 0x000u}) {
+    Rig r;
+    ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));
+    for (int k = 0; k < 20; ++k) r.step();
+    ASSERT_EQ(r.master.trip_reason(), hal::TripReason::none);
+    hal::CanFrame f{};
+    f.id = id;
+    f.len = id == 0x203u ? 7 : (id == 0 ? 2 : 0);
+    r.bus.inject(f);
+    expect_safe_state(r, hal::TripReason::foreign_master);
+    EXPECT_GE(r.master.counters().unexpected_frames, 1u);
+  }
+}
+
 TEST(CanopenMasterSafety, BusOffErrorFrame) {
   Rig r;
   ASSERT_TRUE(r.boot_and_enable(hal::ControlMode::position));

@@ -20,9 +20,11 @@ CanLockstepConfig panda_can_config(const Plant& plant, hal::ControlMode mode, ha
     a.units.increments_per_motor_rev = 524288.0;
     a.units.gear_ratio = i < 4 ? 100.0 : 50.0;
     a.units.rated_torque_Nm = i < 4 ? 0.87 : 0.24;
-    a.position = {qmin[i], qmax[i], 1.1 * pd::kQdMax[i], 0.0, 0.0};
+    // The master's limiter is on in every mode, 10 % above the controller's own limits: the controller
+    // keeps its commands inside those, so the limiter shapes only what the controller would never send.
+    a.position = {qmin[i], qmax[i], 1.1 * pd::kQdMax[i], 1.1 * pd::kQddMax[i], 1.1 * pd::kJerkMax[i]};
     a.velocity = {-pd::kQdMax[i], pd::kQdMax[i], pd::kQddMax[i], pd::kJerkMax[i], 0.0};
-    a.torque = {-tau[i], tau[i], 0.0, 0.0, 0.0};
+    a.torque = {-tau[i], tau[i], 1.1 * pd::kDtauMax, 0.0, 0.0};
     c.drives[k].node = a.node;
     c.drives[k].units = a.units;
   }

@@ -98,6 +98,7 @@ enum class TripReason : std::uint8_t {
   missed_sync,      // SYNC windows missed (late cycles or failed SYNC sends)
   send_failed,      // RPDO sends failing
   startup_failed,   // boot-up, SDO configuration or NMT start did not complete
+  foreign_master,   // an NMT, SYNC, RPDO or SDO request on the bus: only another master sends these
 };
 [[nodiscard]] constexpr const char* to_string(TripReason r) noexcept {
   switch (r) {
@@ -116,6 +117,7 @@ enum class TripReason : std::uint8_t {
     case TripReason::missed_sync: return "missed_sync";
     case TripReason::send_failed: return "send_failed";
     case TripReason::startup_failed: return "startup_failed";
+    case TripReason::foreign_master: return "foreign_master";
   }
   return "unknown";
 }
@@ -202,6 +204,7 @@ class CanopenMaster final : public Arm {
     CommandLimiter limiter{};
     double command = 0.0;  // SI target from the last write
     bool has_command = false;
+    bool limiter_started = false;  // the limiter has shaped a command since the axis was last held
   };
 
   void trip(TripReason r, int axis) noexcept;
