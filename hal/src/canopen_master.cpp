@@ -512,9 +512,17 @@ void CanopenMaster::cycle_output(Nanoseconds now) noexcept {
         }
         if (us != UnitStatus::ok) ++counters_.limited_commands;
       } else {
-        // Hold: the measured position (no jump on enable), zero velocity or torque.
-        target = mode_ == ControlMode::position ? a.position_inc : 0;
-        r.limiter.reset(mode_ == ControlMode::position ? ac.units.position_to_si(a.position_inc) : 0.0);
+        // Hold: the measured position (no jump on enable) inside the position range, so that no reported
+        // position, however wrong, becomes a target beyond a joint limit; zero velocity or torque.
+        target = 0;
+        double hold = 0.0;
+        if (mode_ == ControlMode::position) {
+          hold = std::clamp(ac.units.position_to_si(a.position_inc), ac.position.value_min, ac.position.value_max);
+          std::int32_t t = 0;
+          (void)ac.units.position_from_si(hold, t);
+          target = t;
+        }
+        r.limiter.reset(hold);
         r.limiter_started = false;
       }
       const std::int64_t values[3] = {cw, static_cast<std::int8_t>(op_mode(mode_)), target};

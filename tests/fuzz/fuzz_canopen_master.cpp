@@ -20,6 +20,8 @@
 //     reports quick stop active and zero velocity; fault / quick_stopping while tripped;
 //   * read() never returns a non-finite value; write() refuses non-finite values;
 //   * phase, state and trip reason are always one of the documented values;
+//   * every RPDO target (position, velocity or torque) lies inside the axis's limiter range (to the
+//     rounding), whatever positions the drives reported and whatever was written;
 //   * a master that was operational and then hears nothing trips and reaches the safe state within
 //     stale_limit_cycles + quick_stop_cycles + 3 cycles.
 #include <array>
@@ -157,7 +159,7 @@ struct Checker {
 
   void check_state() const {
     RETRO_FUZZ_CHECK(static_cast<int>(m.phase()) <= static_cast<int>(MasterPhase::failed));
-    RETRO_FUZZ_CHECK(static_cast<int>(m.trip_reason()) <= static_cast<int>(TripReason::startup_failed));
+    RETRO_FUZZ_CHECK(static_cast<int>(m.trip_reason()) <= static_cast<int>(TripReason::foreign_master));
     const ArmState s = m.state();
     RETRO_FUZZ_CHECK(static_cast<int>(s) <= static_cast<int>(ArmState::fault));
     const bool tripped = m.trip_reason() != TripReason::none;
@@ -176,6 +178,28 @@ struct Checker {
     if (m.trip_reason() == TripReason::bus_off) RETRO_FUZZ_CHECK(rs == Status::bus_error);
   }
 
+  // The target of an RPDO1 (controlword u16, mode i8, then the target: i32 position or velocity, i16
+  // torque) is inside the axis's limiter range, whatever was received or written: at most half an
+  // increment (the rounding) beyond it.
+  void check_target(const CanFrame& f, std::uint8_t node) const {
+    if (node < 1 || node > kArmJoints || f.len < 5) return;
+    const AxisConfig& a = cfg.axes[static_cast<std::size_t>(node - 1)];
+    const auto mode = static_cast<std::int8_t>(f.data[2]);
+    if (mode == 8 && f.len >= 7) {
+      const double q = a.units.position_to_si(static_cast<std::int32_t>(co::get_u32(&f.data[3])));
+      const double tol = a.units.rad_per_increment();
+      RETRO_FUZZ_CHECK(q >= a.position.value_min - tol && q <= a.position.value_max + tol);
+    } else if (mode == 9 && f.len >= 7) {
+      const double v = a.units.velocity_to_si(static_cast<std::int32_t>(co::get_u32(&f.data[3])));
+      const double tol = a.units.rad_per_increment();
+      RETRO_FUZZ_CHECK(v >= a.velocity.value_min - tol && v <= a.velocity.value_max + tol);
+    } else if (mode == 10) {
+      const double t = a.units.torque_to_si(static_cast<std::int16_t>(co::get_u16(&f.data[3])));
+      const double tol = a.units.joint_Nm_per_mille();
+      RETRO_FUZZ_CHECK(t >= a.torque.value_min - tol && t <= a.torque.value_max + tol);
+    }
+  }
+
   // Every RPDO1 sent since the last call: while tripped, quick stop or disable voltage only.
   void check_sent(bool tripped_before, int cycles_since_trip_before) const {
     for (std::size_t i = 0; i < bus.sent_count; ++i) {
@@ -184,6 +208,7 @@ struct Checker {
       if (c.kind != co::FrameKind::rpdo) continue;
       RETRO_FUZZ_CHECK(c.pdo_number == 1 && f.len >= 2);
       const std::uint16_t cw = co::get_u16(&f.data[0]);
+      check_target(f, c.node);
       if (tripped_before) {
         RETRO_FUZZ_CHECK(cw == ds::cw::quick_stop || cw == ds::cw::disable_voltage);
         if (cycles_since_trip_before >= cfg.quick_stop_cycles) RETRO_FUZZ_CHECK(cw == ds::cw::disable_voltage);
