@@ -351,6 +351,19 @@ FaultWindow push(int frame, const Eigen::Vector3d& force_n, double duration_s) {
   return w;
 }
 
+// The default settings with the named reflexes off (bits of Off): each case turns off only the ones that
+// catch the same cause first.
+enum Off : unsigned { kTracking = 1, kVelocity = 2, kTcp = 4, kElbow = 8, kEncoder = 16 };
+control::ControllerSettings<double> without(unsigned off) {
+  control::ControllerSettings<double> cs;
+  if (off & kTracking) cs.reflexes.tracking_error_rad = 0.0;
+  if (off & kVelocity) cs.reflexes.velocity_limit_fraction = 0.0;
+  if (off & kTcp) cs.reflexes.tcp_speed_mps = 0.0;
+  if (off & kElbow) cs.reflexes.elbow_speed_mps = 0.0;
+  if (off & kEncoder) cs.max_joint_speed_rad_s = 100.0;  // the encoder plausibility check sees the speed too
+  return cs;
+}
+
 void report_reflex(const char* name, const Outcome& r) {
   report(name, r);
   std::printf("[reflex] %-20s trip %.0f ms after the injection, standstill %.0f ms after; peaks: velocity %.2f, "
@@ -362,12 +375,16 @@ void report_reflex(const char* name, const Outcome& r) {
 
 }  // namespace reflex_cases
 
+using reflex_cases::kElbow;
+using reflex_cases::kEncoder;
+using reflex_cases::kTcp;
+using reflex_cases::kTracking;
+using reflex_cases::kVelocity;
+
 TEST_F(FaultCampaign, PushOnTheElbowIsACollision) {
   // 100 N sideways on the elbow (the origin of frame 4) for 50 ms: someone walks into the arm. The push
   // also speeds the arm past a joint's velocity limit and away from its command; those reflexes are off here.
-  control::ControllerSettings<double> cs;
-  cs.reflexes.velocity_limit_fraction = 0.0;
-  cs.reflexes.tracking_error_rad = 0.0;
+  const control::ControllerSettings<double> cs = reflex_cases::without(kVelocity | kTracking);
   const Outcome r = campaign_->run(reflex_cases::push(4, Eigen::Vector3d(0.0, 100.0, 0.0), 0.05), {}, cs);
   reflex_cases::report_reflex("push_elbow", r);
   expect_stop(r, FaultReason::collision, kFaultAt, 20.0, 400.0);
@@ -406,8 +423,7 @@ TEST_F(FaultCampaign, LaggingDriveIsATrackingError) {
 TEST_F(FaultCampaign, RunawayDriveIsAJointVelocityLimit) {
   // Joint 7's drive adds 8 N m to every command: it runs away. The tracking-error reflex would see the
   // same runaway; off here so that the velocity reflex is shown on its own.
-  control::ControllerSettings<double> cs;
-  cs.reflexes.tracking_error_rad = 0.0;
+  const control::ControllerSettings<double> cs = reflex_cases::without(kTracking);
   const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 6, 8.0), {}, cs);
   reflex_cases::report_reflex("runaway_velocity", r);
   expect_stop(r, FaultReason::joint_velocity_limit, kFaultAt, 100.0, 500.0);
@@ -415,12 +431,7 @@ TEST_F(FaultCampaign, RunawayDriveIsAJointVelocityLimit) {
 
 TEST_F(FaultCampaign, RunawayDriveIsAPositionLimitWhenNothingElseCatchesIt) {
   // The same runaway with the velocity, tracking and Cartesian reflexes off: it ends at joint 7's limit.
-  control::ControllerSettings<double> cs;
-  cs.reflexes.tracking_error_rad = 0.0;
-  cs.reflexes.velocity_limit_fraction = 0.0;
-  cs.reflexes.tcp_speed_mps = 0.0;
-  cs.reflexes.elbow_speed_mps = 0.0;
-  cs.max_joint_speed_rad_s = 100.0;  // the encoder plausibility check would see the speed too
+  const control::ControllerSettings<double> cs = reflex_cases::without(kTracking | kVelocity | kTcp | kElbow | kEncoder);
   const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 6, 8.0), {}, cs);
   reflex_cases::report_reflex("runaway_position", r);
   expect_stop(r, FaultReason::joint_position_limit, kFaultAt, 300.0, 800.0);
@@ -429,11 +440,7 @@ TEST_F(FaultCampaign, RunawayDriveIsAPositionLimitWhenNothingElseCatchesIt) {
 TEST_F(FaultCampaign, RunawayShoulderIsATcpSpeedLimit) {
   // Joint 2's drive adds 200 N m (it runs at its torque limit); with the joint-velocity, tracking and
   // elbow reflexes off, the hand's speed trips.
-  control::ControllerSettings<double> cs;
-  cs.reflexes.tracking_error_rad = 0.0;
-  cs.reflexes.velocity_limit_fraction = 0.0;
-  cs.reflexes.elbow_speed_mps = 0.0;
-  cs.max_joint_speed_rad_s = 100.0;
+  const control::ControllerSettings<double> cs = reflex_cases::without(kTracking | kVelocity | kElbow | kEncoder);
   const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 1, 200.0), {}, cs);
   reflex_cases::report_reflex("runaway_tcp", r);
   expect_stop(r, FaultReason::tcp_speed_limit, kFaultAt, 300.0, 1000.0);
@@ -441,11 +448,7 @@ TEST_F(FaultCampaign, RunawayShoulderIsATcpSpeedLimit) {
 
 TEST_F(FaultCampaign, RunawayShoulderIsAnElbowSpeedLimit) {
   // The same runaway with the TCP reflex off instead of the elbow's: the elbow's speed trips.
-  control::ControllerSettings<double> cs;
-  cs.reflexes.tracking_error_rad = 0.0;
-  cs.reflexes.velocity_limit_fraction = 0.0;
-  cs.reflexes.tcp_speed_mps = 0.0;
-  cs.max_joint_speed_rad_s = 100.0;
+  const control::ControllerSettings<double> cs = reflex_cases::without(kTracking | kVelocity | kTcp | kEncoder);
   const Outcome r = campaign_->run(window(FaultKind::drive_offset, 0.0, 1, 200.0), {}, cs);
   reflex_cases::report_reflex("runaway_elbow", r);
   expect_stop(r, FaultReason::elbow_speed_limit, kFaultAt, 300.0, 800.0);

@@ -17,10 +17,12 @@ namespace {
 
 using namespace retro_tools_test;
 
-// Records one trace: a random throw, retro_paper, a config file that is not the defaults.
+// Records one trace: a random throw, retro_paper, a config file that is not the defaults. The paper form
+// drives the hand past the Panda's speed limit on this throw; its TCP-speed reflex is off, so that the
+// trace runs past the catch.
 std::string record(const std::string& name) {
   const std::string csv = tmp_path(name + ".csv"), cfg = tmp_path(name + ".yaml");
-  write_file(cfg, "controller:\n  kl_threshold: 1.5\ncamera:\n  noise_std_m: 0.003\n");
+  write_file(cfg, "controller:\n  kl_threshold: 1.5\n  reflexes:\n    tcp_speed_mps: 0\ncamera:\n  noise_std_m: 0.003\n");
   const ToolRun r = run_tool("sim --random 1 --seed 5 --method retro_paper --config " + cfg + " --trace " + csv);
   EXPECT_EQ(r.status, 0) << r.out;
   return csv;
