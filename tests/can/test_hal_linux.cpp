@@ -278,7 +278,7 @@ TEST(UdpBallSensor, DropsAndCountsBadPacketsOverLoopback) {
 // on another loopback address are counted as foreign and never reach the controller. The sequence rule
 // lets the real camera through after a jump ahead (a forged far-ahead sequence number) and after a
 // restart (sequence back to 0): both have newer stamps. A repeated frame is out of order, a position
-// that would need 100 m/s is implausible, and a flood trips the sensor until it is opened again.
+// that would need 150 m/s is implausible, and a flood trips the sensor until it is opened again.
 TEST(UdpBallSensor, HearsOnlyTheCameraRecoversItsSequenceAndTripsOnAFlood) {
   ScriptedClock clock;
   UdpBallSensor sensor(clock);
