@@ -41,6 +41,10 @@ void print_human(const ThrowSummary& s) {
               s.tick_us_max, s.compute_ms_total, s.status.c_str());
   if (s.regret) std::printf("; regret %.4g, control-cost difference %.4g", *s.regret, *s.control_cost_difference);
   std::printf("\n");
+  std::printf("%-24s executed peaks: TCP %.2f m/s, elbow %.2f m/s, joint velocity %.2f and torque %.2f of the limits "
+              "(%s the Panda's limits)\n",
+              "", s.peak_tcp_speed_mps, s.peak_elbow_speed_mps, s.peak_joint_velocity_fraction,
+              s.peak_joint_torque_fraction, within_panda_limits(s) ? "within" : "OUTSIDE");
   if (s.can) {
     const auto& c = *s.can;
     std::printf("%-24s CAN %s%s over %s: drives %s at %.3f s; %llu frames in %llu cycles (%.1f per cycle enabled), bus "

@@ -263,6 +263,16 @@ void read_config(Section& top, CatchConfig& c) {
     tr.vector<7>({"kd", "1/s", "tracking law velocity gains (7 joints)"}, k.tracking.kd);
     tr.boolean({"friction_compensation", "", "add the friction model's torque to the command"}, k.tracking.friction_compensation);
     tr.finish();
+    auto rf = s.sub("reflexes");  // control/reflexes.hpp; 0 turns a reflex off
+    rf.number({"position_margin_rad", "rad", "trip when a measured joint position is this far beyond its limit (negative: inside)"}, k.reflexes.position_margin_rad, -1.0, 1.0);
+    rf.number({"velocity_limit_fraction", "", "trip when a measured joint velocity exceeds this fraction of its limit (0: off)"}, k.reflexes.velocity_limit_fraction, 0.0, 10.0);
+    rf.number({"torque_limit_fraction", "", "trip when a measured joint torque exceeds this fraction of its limit (0: off)"}, k.reflexes.torque_limit_fraction, 0.0, 10.0);
+    rf.number({"tracking_error_rad", "rad", "trip when a joint is this far from the previous tick's command (0: off)"}, k.reflexes.tracking_error_rad, 0.0, 10.0);
+    rf.number({"tcp_speed_mps", "m/s", "trip when the measured TCP speed exceeds this (0: off)"}, k.reflexes.tcp_speed_mps, 0.0, 100.0);
+    rf.number({"elbow_speed_mps", "m/s", "trip when the measured elbow speed exceeds this (0: off)"}, k.reflexes.elbow_speed_mps, 0.0, 100.0);
+    rf.vector<7>({"collision_torque_nm", "N m", "trip when the momentum observer's external-torque estimate exceeds this (7 joints; 0: that joint off)"}, k.reflexes.collision_torque_nm);
+    rf.number({"observer_gain_per_s", "1/s", "the momentum observer's bandwidth K"}, k.reflexes.observer_gain_per_s, 0.0, 10000.0, true);
+    rf.finish();
     s.finish();
   }
   {

@@ -297,6 +297,13 @@ ThrowSummary run_catch_at(const CatchConfig& cfg, const sim::BallThrow& ball_thr
   const auto& st = world.controller->stats();
   s.adjustments = st.adjustments;
   s.replans = st.replans;
+  const control::ReflexPeaks<double>& pk = world.controller->reflex_peaks();
+  s.peak_tcp_speed_mps = pk.tcp_speed_mps;
+  s.peak_elbow_speed_mps = pk.elbow_speed_mps;
+  s.peak_joint_velocity_fraction = pk.velocity_fraction;
+  s.peak_joint_torque_fraction = pk.torque_fraction;
+  s.peak_tracking_error_rad = pk.tracking_error_rad;
+  s.peak_external_torque_nm = pk.external_torque_nm;
   s.intercept_time_s = world.controller->has_intercept() ? world.controller->intercept().time_s : 0.0;
   if (!measured.tick_us.empty()) {
     std::vector<double> v = measured.tick_us;
@@ -334,6 +341,11 @@ ThrowSummary dispatch_horizon(std::index_sequence<I...>, const CatchConfig& cfg,
 }
 
 }  // namespace
+
+bool within_panda_limits(const ThrowSummary& s) {
+  return s.peak_tcp_speed_mps <= kPandaCartesianSpeedLimitMps && s.peak_elbow_speed_mps <= kPandaCartesianSpeedLimitMps &&
+         s.peak_joint_velocity_fraction <= 1.0 && s.peak_joint_torque_fraction <= 1.0;
+}
 
 ThrowSummary run_catch(const CatchConfig& cfg, const sim::BallThrow& ball_throw, std::uint64_t seed,
                        control::Method method, const std::string& scenario_name, std::vector<TraceRow>* trace,

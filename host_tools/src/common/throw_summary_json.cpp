@@ -23,6 +23,12 @@ nlohmann::json throw_summary_json(const ThrowSummary& s) {
   j["relative_speed_mps"] = s.relative_speed_mps;
   j["controller_state"] = s.controller_state;
   j["status"] = s.status;
+  j["peak_tcp_speed_mps"] = s.peak_tcp_speed_mps;
+  j["peak_elbow_speed_mps"] = s.peak_elbow_speed_mps;
+  j["peak_joint_velocity_fraction"] = s.peak_joint_velocity_fraction;
+  j["peak_joint_torque_fraction"] = s.peak_joint_torque_fraction;
+  j["peak_tracking_error_rad"] = s.peak_tracking_error_rad;
+  j["peak_external_torque_nm"] = s.peak_external_torque_nm;
   if (s.can) {
     const auto& c = *s.can;
     j["can"] = {{"mode", c.mode},
