@@ -32,7 +32,10 @@ struct RneaScratch {
 template <typename S>
 struct AbaScratch {
   std::array<JointRotation<S, S>, kJoints> rotation{};
-  std::array<Mat<S, 6, 6>, kJoints> articulated_inertia{};  // [angular; linear] about the link origin
+  // Articulated inertia [[A, B], [B', C]] ([angular; linear] about the link origin), by blocks.
+  std::array<Sym3<S>, kJoints> inertia_a{};
+  std::array<Mat3<S>, kJoints> inertia_b{};
+  std::array<Sym3<S>, kJoints> inertia_c{};
   std::array<Vec<S, 6>, kJoints> bias_force{};
   std::array<Vec<S, 6>, kJoints> bias_acceleration{};  // c_i = v_i x (S qd_i)
   std::array<Vec<S, 6>, kJoints> u_vector{};           // U_i = IA_i S
@@ -95,7 +98,7 @@ struct ArmData {
   // Composite rigid bodies of CRBA: mass, first moment, inertia about the link origin.
   std::array<S, kJoints> composite_mass{};
   std::array<Vec3<S>, kJoints> composite_h{};
-  std::array<Mat3<S>, kJoints> composite_inertia{};
+  std::array<detail::Sym3<S>, kJoints> composite_inertia{};
   JointVec<S> tmp_a = JointVec<S>::Zero();
   JointVec<S> tmp_b = JointVec<S>::Zero();
 

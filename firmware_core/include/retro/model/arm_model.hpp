@@ -159,9 +159,17 @@ struct ArmModel {
 
 namespace detail {
 template <typename S>
-inline Mat3<S> skew(const Vec3<S>& v) noexcept {
-  Mat3<S> m;
-  m << S(0), -v(2), v(1), v(2), S(0), -v(0), -v(1), v(0), S(0);
+__attribute__((always_inline)) inline Mat3<S> skew(const Vec3<S>& v) noexcept {
+  Mat3<S> m;  // element by element: Eigen's comma initializer is left a call in large translation units
+  m(0, 0) = S(0);
+  m(0, 1) = -v(2);
+  m(0, 2) = v(1);
+  m(1, 0) = v(2);
+  m(1, 1) = S(0);
+  m(1, 2) = -v(0);
+  m(2, 0) = -v(1);
+  m(2, 1) = v(0);
+  m(2, 2) = S(0);
   return m;
 }
 }  // namespace detail

@@ -42,7 +42,7 @@ using M6 = Mat<S, 6, 6>;
 // Eigen cross a call; written out, it is one call at worst (callgrind: 24.9k -> 20.1k instructions per
 // rnea_derivatives there, 16.5k -> 16.0k where everything inlines).
 template <typename S>
-inline V6<S> motion_cross(const V6<S>& a, const V6<S>& b) noexcept {
+RETRO_MODEL_INLINE V6<S> motion_cross(const V6<S>& a, const V6<S>& b) noexcept {
   V6<S> r;
   r(0) = a(1) * b(2) - a(2) * b(1);
   r(1) = a(2) * b(0) - a(0) * b(2);
@@ -54,7 +54,7 @@ inline V6<S> motion_cross(const V6<S>& a, const V6<S>& b) noexcept {
 }
 // Spatial force cross product [w; v] x* [n; f] = [w x n + v x f; w x f] (written out, as above).
 template <typename S>
-inline V6<S> force_cross(const V6<S>& a, const V6<S>& f) noexcept {
+RETRO_MODEL_INLINE V6<S> force_cross(const V6<S>& a, const V6<S>& f) noexcept {
   V6<S> r;
   r(0) = a(1) * f(2) - a(2) * f(1) + a(4) * f(5) - a(5) * f(4);
   r(1) = a(2) * f(0) - a(0) * f(2) + a(5) * f(3) - a(3) * f(5);
@@ -77,7 +77,9 @@ inline ModelStatus analytic_derivatives(const ArmModel<S>& model, ArmData<S>& da
                                         Mat<S, kJoints, kJoints>& dtau_dq, Mat<S, kJoints, kJoints>& dtau_dqd) noexcept {
   using V6 = detail::V6<S>;
   using std::size_t;
-  (void)forward_kinematics(model, data, q);
+  // The joint rotations once, for the kinematics here and the CRBA of the forward case.
+  detail::joint_rotations(model, q, data.aba.rotation);
+  detail::forward_kinematics_kernel(model, data, [&](std::size_t k) { return data.aba.rotation[k]; });
   auto& w = data.derivative.analytic;
   // Pass 1 (outward): axes, their derivatives, body inertias, momenta and forces in the base frame.
   // In the forward case the accelerations exclude qdd (not known yet); pass 3 adds its terms.
@@ -162,7 +164,7 @@ inline ModelStatus analytic_derivatives(const ArmModel<S>& model, ArmData<S>& da
     // cost a factor 30 in d qdd / d tau (1e-6 -> 3e-5 scaled at the embedded test's state). The bias
     // torque C qd + g = S_k . F^C_k at qdd = 0 keeps the base-frame forces (no such loss measured).
     Mat<S, kJoints, kJoints>& mass = data.mass_matrix;
-    (void)crba(model, data, q, mass);
+    detail::crba_kernel(model, data, data.aba.rotation, mass);
     JointVec<S> rhs;
     for (int k = 0; k < kJoints; ++k) {
       const auto i = static_cast<size_t>(k);

@@ -29,15 +29,23 @@ inline void reset_frames(ArmData<S>& data) noexcept {
 }
 }  // namespace detail
 
-// Fills data.frame_rotation/frame_position for all kFrames frames (base, links 1..7, hand, TCP),
-// data.tcp_position, data.tcp_rotation, data.flange_position, data.flange_rotation.
-// Failure: non-finite q -> non_finite_input, every frame reset to the identity at the origin.
+namespace detail {
+// The joint rotations (cos and sin of q_i + theta_offset_i, cos and sin of alpha_i) of every joint: the
+// one place the model algorithms evaluate the trigonometric functions of q, so that algorithms run
+// together at the same q (aba_with_kinematics, aba_derivatives) evaluate them once.
 template <typename S>
-inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q) noexcept {
-  if (!all_finite(q)) {
-    detail::reset_frames(data);
-    return ModelStatus::non_finite_input;
+inline void joint_rotations(const ArmModel<S>& model, const JointVec<S>& q,
+                            std::array<JointRotation<S, S>, kJoints>& rotations) noexcept {
+  for (int i = 0; i < kJoints; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    rotations[k] = joint_rotation<S, S>(model.dh[k], q(i));
   }
+}
+
+// forward_kinematics from the joint rotations (finite): rotation_of(k) gives joint k's JointRotation
+// (computed there, so that the trigonometric calls overlap the frame products, or looked up).
+template <typename S, typename RotationOf>
+inline void forward_kinematics_kernel(const ArmModel<S>& model, ArmData<S>& data, RotationOf&& rotation_of) noexcept {
   data.frame_rotation[0].setIdentity();
   data.frame_position[0].setZero();
   for (int i = 0; i < kJoints; ++i) {
@@ -48,10 +56,9 @@ inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data
     const Vec3<S> b0 = rp.col(0);
     const Vec3<S> b1 = row.cos_alpha * rp.col(1) + row.sin_alpha * rp.col(2);
     const Vec3<S> b2 = row.cos_alpha * rp.col(2) - row.sin_alpha * rp.col(1);
-    using std::cos;
-    using std::sin;
-    const S c = cos(q(i) + row.theta_offset);
-    const S s = sin(q(i) + row.theta_offset);
+    const JointRotation<S, S> jr = rotation_of(k);
+    const S c = jr.c;
+    const S s = jr.s;
     Mat3<S>& r = data.frame_rotation[k + 1];
     r.col(0) = c * b0 + s * b1;
     r.col(1) = c * b1 - s * b0;
@@ -68,6 +75,19 @@ inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data
   data.frame_position[kTcpFrame] = p7 + r7 * model.tcp_in_link7.translation;
   data.tcp_rotation = data.frame_rotation[kTcpFrame];
   data.tcp_position = data.frame_position[kTcpFrame];
+}
+}  // namespace detail
+
+// Fills data.frame_rotation/frame_position for all kFrames frames (base, links 1..7, hand, TCP),
+// data.tcp_position, data.tcp_rotation, data.flange_position, data.flange_rotation.
+// Failure: non-finite q -> non_finite_input, every frame reset to the identity at the origin.
+template <typename S>
+inline ModelStatus forward_kinematics(const ArmModel<S>& model, ArmData<S>& data, const In<JointVec<S>>& q) noexcept {
+  if (!all_finite(q)) {
+    detail::reset_frames(data);
+    return ModelStatus::non_finite_input;
+  }
+  detail::forward_kinematics_kernel(model, data, [&](std::size_t k) { return detail::joint_rotation<S, S>(model.dh[k], q(static_cast<int>(k))); });
   return ModelStatus::ok;
 }
 
