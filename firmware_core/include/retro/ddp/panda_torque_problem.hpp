@@ -49,10 +49,10 @@ struct PandaTorqueProblem : PandaProblemCommon<S, 14> {
     const model::JointVec<S> q = x.template head<7>();
     const model::JointVec<S> v = x.template tail<7>();
     model::JointVec<S> a;
-    (void)model::aba(model, d.arm, q, v, u, a);
+    // ABA and the kinematics at q share the joint rotations.
+    (void)model::aba_with_kinematics(model, d.arm, q, v, u, a);
     const model::JointVec<S> vn = v + dt * a;
     xn << q + dt * vn, vn;
-    (void)model::forward_kinematics(model, d.arm, q);
     S l = S(0.5) * cost.w_tcp_running * (d.arm.tcp_position - cost.target).squaredNorm();
     l += S(0.5) * cost.w_state_running * ((q - cost.q_ref).squaredNorm() + (v - cost.qd_ref).squaredNorm());
     l += S(0.5) * cost.w_control * (u - cost.u_ref).squaredNorm();
@@ -63,7 +63,7 @@ struct PandaTorqueProblem : PandaProblemCommon<S, 14> {
   S running_derivatives(Data& d, const State& x, const Control& u, int, RunningDerivatives<S, NX, NU>& o) const noexcept {
     const model::JointVec<S> q = x.template head<7>();
     const model::JointVec<S> v = x.template tail<7>();
-    (void)model::aba_derivatives(model, d.arm, q, v, u, d.da_dq, d.da_dv, d.da_du);
+    const model::ModelStatus st = model::aba_derivatives(model, d.arm, q, v, u, d.da_dq, d.da_dv, d.da_du);
     const S dt2 = dt * dt;
     // v' = v + dt a ; q' = q + dt v'
     o.f_x.template block<7, 7>(7, 0) = dt * d.da_dq;
@@ -76,7 +76,10 @@ struct PandaTorqueProblem : PandaProblemCommon<S, 14> {
     o.f_u.template block<7, 7>(7, 0) = dt * d.da_du;
     o.f_u.template block<7, 7>(0, 0) = dt2 * d.da_du;
     // Cost.
-    (void)model::tcp_position_jacobian(model, d.arm, q, d.jp);
+    // aba_derivatives left the frames at q: the TCP Jacobian from them (the same bits as
+    // tcp_position_jacobian, without a second kinematics pass).
+    if (st == model::ModelStatus::ok) (void)model::point_jacobian(model, d.arm, model::kTcpFrame, Vec3<S>::Zero(), d.jp);
+    else (void)model::tcp_position_jacobian(model, d.arm, q, d.jp);
     const Vec3<S> e = d.arm.tcp_position - cost.target;
     const model::JointVec<S> eq = q - cost.q_ref;
     const model::JointVec<S> ev = v - cost.qd_ref;
