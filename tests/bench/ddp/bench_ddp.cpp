@@ -278,6 +278,9 @@ BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::derivatives)->Unit(benchmark::kMicros
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 50, Phase::backward_legacy)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 100, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 100, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(BM_P1_Phase, 100, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::derivatives)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::backward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P1_Phase, 200, Phase::forward)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
@@ -416,6 +419,39 @@ void BM_P3_SolverFactoriseAndSolve(benchmark::State& state) {
   }
 }
 
+// The multiply-adds of one stage of the backward pass's products (nu = kNu): Q_x, Q_u (nx^2 + nu nx),
+// f_x' V (nx^3), V f_u and Q_xu (2 nx^2 nu), Q_uu (nu^2 nx), L D L' (nu^3 / 6, rounded up), the gains
+// and the step (nx + 1) nu (nu - 1), V_x (nu^2 + 2 nx nu), K' Q_uu (nx nu^2), and V_xx's lower
+// triangle (nx (nx + 1) / 2 (nx + nu)). The products' own count, not what the packets compute (the
+// overlapping packet of a 14-row column computes 2 rows twice).
+constexpr double stage_multiply_adds(int nx, int nu) {
+  return double(nx) * nx + double(nu) * nx + double(nx) * nx * nx + 2.0 * nx * nx * nu + double(nu) * nu * nx +
+         double((nu * nu * nu + 5) / 6) + double(nx + 1) * nu * (nu - 1) + double(nu) * nu + 2.0 * nx * nu +
+         double(nx) * nu * nu + double(nx) * (nx + 1) / 2.0 * (nx + nu);
+}
+
+// The core's fused multiply-add peak as this binary's flags reach it: 12 independent chains of packet
+// FMAs (enough to cover the FMA latency times the number of FMA units), 2 flops per lane. Counter
+// "gflops": flops per ns of CPU time.
+void BM_FmaPeak(benchmark::State& state) {
+  using P = Eigen::internal::packet_traits<double>::type;
+  constexpr int kLanes = Eigen::internal::unpacket_traits<P>::size;
+  constexpr int kChains = 12;
+  constexpr int kSteps = 4096;
+  P acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = Eigen::internal::pset1<P>(1.0 + 1e-3 * c);
+  const P a = Eigen::internal::pset1<P>(0.999999);
+  const P b = Eigen::internal::pset1<P>(1e-7);
+  for (auto _ : state) {
+    for (int k = 0; k < kSteps; ++k) {
+#pragma GCC unroll 12
+      for (int c = 0; c < kChains; ++c) acc[c] = Eigen::internal::pmadd(acc[c], a, b);
+    }
+    for (int c = 0; c < kChains; ++c) benchmark::DoNotOptimize(acc[c]);
+  }
+  state.counters["fma_per_iteration"] = static_cast<double>(kLanes) * kChains * kSteps;
+}
+
 // A bare Riccati recursion P_t = Q + A'PA - G'H^-1 G, H = R + B'PB, G = B'PA, K = -H^-1 G, written four
 // ways. `symmetric` computes only the lower triangle of A'PA (Eigen's triangular product) and
 // subtracts M'M, M = L^-1 G (H = LL'), by selfadjointView().rankUpdate(), then mirrors the triangle.
@@ -510,6 +546,7 @@ void BM_P3_Riccati(benchmark::State& state) {
 RETRO_P3(7);
 RETRO_P3(14);
 RETRO_P3(20);
+BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 BENCHMARK_TEMPLATE(BM_P3_SolverFactoriseAndSolve, 14)->Unit(benchmark::kMicrosecond)->ComputeStatistics("min", min_of);
 
 // ---- the summary ---------------------------------------------------------------------------------------
@@ -563,13 +600,16 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   void print() const {
     std::printf("\n==== summary (least CPU time over the repetitions of this run) ====\n");
     std::printf("Reference problem 1, torque-form Panda, dt 0.01, no torque box, cold start u = g(q0):\n");
-    std::printf("  %4s %6s %10s %12s %10s %9s %14s %12s | outside (published peer, not run here): %s\n", "T", "iters",
+    std::printf("  %4s %6s %10s %12s %10s %9s %14s %12s | outside (peer, not run here): %s\n", "T", "iters",
                 "cold ms", "per iter ms", "warm ms", "warm it", "cold-moved ms", "warm speed-up",
-                "iters / cold ms / per iter ms");
+                "Crocoddyl side by side: iters / cold ms / per iter ms");
     const int Ts[3] = {50, 100, 200};
-    const int peer_iters[3] = {10, 11, 16};
-    const double peer_cold[3] = {8.3, 19.7, 58.5};
-    const double peer_iter[3] = {0.83, 1.79, 3.66};
+    // Crocoddyl 3.0.1 rebuilt on this machine class and run side by side on the same problem (the same
+    // iterations), -march=native build, median of 11 runs (shared/benchmarks/reference-problems.md,
+    // "Side by side, 2026-12-21"); outside figures, not run here.
+    const int peer_iters[3] = {9, 10, 16};
+    const double peer_cold[3] = {6.15, 13.85, 58.97};
+    const double peer_iter[3] = {0.683, 1.385, 3.686};
     for (int i = 0; i < 3; ++i) {
       const std::string t = std::to_string(Ts[i]);
       const Figure* cold = get("BM_P1_Cold<" + t + ", Box::none>");
@@ -577,18 +617,18 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       const Figure* moved = get("BM_P1_Resolve<" + t + ", false>");
       if (cold == nullptr) continue;
       const double it = counter(cold, "iterations");
-      std::printf("  %4d %6.0f %10.3f %12.4f %10.3f %9.2f %14.3f %11.2fx | %d / %.1f / %.2f (retro per iter %.2fx faster)\n",
+      std::printf("  %4d %6.0f %10.3f %12.4f %10.3f %9.2f %14.3f %11.2fx | %d / %.1f / %.2f (retro per iter %.2fx faster; 3x: %s)\n",
                   Ts[i], it, cold->cpu_us * 1e-3, cold->cpu_us * 1e-3 / it, warm ? warm->cpu_us * 1e-3 : NAN,
                   counter(warm, "iterations"), moved ? moved->cpu_us * 1e-3 : NAN,
                   (warm && moved) ? moved->cpu_us / warm->cpu_us : NAN, peer_iters[i], peer_cold[i], peer_iter[i],
-                  peer_iter[i] / (cold->cpu_us * 1e-3 / it));
+                  peer_iter[i] / (cold->cpu_us * 1e-3 / it), peer_iter[i] / (cold->cpu_us * 1e-3 / it) >= 3.0 ? "yes" : "no");
     }
     if (const Figure* boxed = get("BM_P1_Cold<50, Box::torque>"))
       std::printf("  T = 50 with the shipped torque box (box-DDP): %.3f ms, %.0f iterations, %.0f clamped nodes\n",
                   boxed->cpu_us * 1e-3, counter(boxed, "iterations"), counter(boxed, "clamped_nodes"));
-    std::printf("  split per node (us): %4s %12s %9s %8s %8s | outside peer: 10.5 / 3.4 / 3.9 (sum 17.8)\n", "T",
+    std::printf("  split per node (us): %4s %12s %9s %8s %8s | Crocoddyl side by side, T = 50: 6.26 / 2.88 / 2.21\n", "T",
                 "derivatives", "backward", "forward", "sum");
-    for (const int T : {50, 200}) {
+    for (const int T : {50, 100, 200}) {
       const std::string t = std::to_string(T);
       const Figure* d = get("BM_P1_Phase<" + t + ", Phase::derivatives>");
       const Figure* b = get("BM_P1_Phase<" + t + ", Phase::backward>");
@@ -619,6 +659,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
                   c->cpu_us * 1e-3, counter(c, "iterations"), c->cpu_us * 1e-3 / counter(c, "iterations"),
                   w->cpu_us * 1e-3, counter(w, "iterations"), c->cpu_us / w->cpu_us);
     }
+    std::map<int, double> sb_per_stage;
     std::printf("Reference problem 3, random LQ, nu 7, N 100, us per stage; ratio = default product / variant "
                 "(> 1: faster than the default product):\n");
     std::printf("  %3s %22s %15s %15s %15s %15s | outside (nx 14): HPIPM 0.70, plain Eigen 2.08\n", "nx",
@@ -633,6 +674,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       if (sb == nullptr || v[0] == nullptr) continue;
       const double base = v[0]->cpu_us;
       std::printf("  %3d %9.3f (%5.2fx)    ", nx, sb->cpu_us / kN, base / sb->cpu_us);
+      sb_per_stage[nx] = sb->cpu_us / kN;
       for (const Figure* f : v) {
         if (f == nullptr) std::printf(" %15s", "-");
         else std::printf(" %7.3f (%5.2fx)", f->cpu_us / kN, base / f->cpu_us);
@@ -644,6 +686,20 @@ class SummaryReporter : public benchmark::ConsoleReporter {
         std::printf("      previous solver backward pass (same run) %.3f us per stage: the current one is %.2fx faster "
                     "(max rel. diff V_xx %.1g, K %.1g)\n",
                     lb->cpu_us / kN, lb->cpu_us / sb->cpu_us, counter(lb, "rel_diff_Vxx"), counter(lb, "rel_diff_K"));
+    }
+    if (const Figure* pk = get("BM_FmaPeak")) {
+      // The peak from the least time (the summary's estimate): flops over the least CPU time.
+      const double peak = 2.0 * counter(pk, "fma_per_iteration") / (pk->cpu_us * 1e3);
+      std::printf("  measured FMA peak of this binary (BM_FmaPeak, packet of %d doubles): %.1f GFLOP/s\n",
+                  static_cast<int>(Eigen::internal::unpacket_traits<Eigen::internal::packet_traits<double>::type>::size), peak);
+      for (const int nx : {7, 14, 20}) {
+        if (sb_per_stage.count(nx) == 0) continue;
+        const double flops = 2.0 * stage_multiply_adds(nx, kNu);
+        const double rate = flops / (sb_per_stage[nx] * 1e3);
+        std::printf("  nx %2d backward pass: %.3f us per stage, %.0f flops per stage, %.1f GFLOP/s = %.0f%% of the "
+                    "measured peak%s\n", nx, sb_per_stage[nx], flops, rate, 100.0 * rate / peak,
+                    nx == 14 ? " (goal: 0.9 us with -mavx2 -mfma, 0.6 us with -march=native)" : "");
+      }
     }
     if (const Figure* fs = get("BM_P3_SolverFactoriseAndSolve<14>"))
       std::printf("  nx 14 solver backward pass + forward rollout (factorise and solve): %.1f us (outside: HPIPM 70)\n",

@@ -16,6 +16,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <map>
@@ -43,6 +44,9 @@ using JV = JointVec<double>;
 using M7 = Mat<double, 7, 7>;
 
 constexpr int kStates = 64;
+
+// The least time over the repetitions: on a shared machine contention only ever adds time.
+double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
 
 struct States {
   std::array<JV, kStates> q, qd, qdd, tau;
@@ -386,10 +390,15 @@ class TableReporter : public benchmark::ConsoleReporter {
       const std::string name = r.run_name.function_name;
       if (r.run_type == Run::RT_Aggregate) {
         if (r.aggregate_name == "median") median_[name] = r.GetAdjustedCPUTime();
+        if (r.aggregate_name == "min") min_[name] = r.GetAdjustedCPUTime();
       } else if (!median_.count(name)) {
         single_[name] = r.GetAdjustedCPUTime();
       }
     }
+  }
+  double get_min(const std::string& n) const {
+    if (auto it = min_.find(n); it != min_.end()) return it->second;
+    return get(n);
   }
   double get(const std::string& n) const {
     if (auto it = median_.find(n); it != median_.end()) return it->second;
@@ -441,49 +450,78 @@ class TableReporter : public benchmark::ConsoleReporter {
       else
         std::printf("| %s | %.0f | - | - |\n", row.what, o);
     }
+    // Reference problem 2 side by side: Pinocchio 3.7.0 rebuilt on this machine class (AMD EPYC, 2 cores,
+    // GCC 12.2, Eigen 3.4.0, one thread on CPU 1), compiled with -O3 -march=native and with -O2 -mavx2
+    // -mfma (shared/benchmarks/reference-problems.md, "Side by side, 2026-12-21"). Outside figures, not
+    // run here; the ratio uses the least time of this run's repetitions.
+    struct Peer {
+      const char* what;
+      const char* ours;
+      double native;
+      double avx2;
+    };
+    const Peer peers[] = {
+        {"FK + TCP placement", "ours_fk", 292, 340},
+        {"TCP Jacobian", "ours_jacobian", 431, 425},
+        {"RNEA", "ours_rnea", 829, 839},
+        {"mass matrix (retro: full symmetric M)", "ours_mass_matrix", 484, 1245},
+        {"gravity", "ours_gravity", 543, 512},
+        {"ABA", "ours_aba", 1785, 2034},
+        {"RNEA derivatives", "ours_rnea_derivatives", 3007, 3347},
+        {"ABA derivatives", "ours_aba_derivatives", 3994, 4513},
+    };
+    std::printf("\nReference problem 2 against Pinocchio side by side (outside figures; retro: least of this run's "
+                "repetitions):\n| algorithm | retro ns | Pinocchio -march=native ns | Pinocchio -mavx2 -mfma ns | "
+                "native / retro | 1.5x ahead |\n|---|---:|---:|---:|---:|---|\n");
+    for (const Peer& p : peers) {
+      const double o = get_min(p.ours);
+      if (o <= 0) continue;
+      std::printf("| %s | %.0f | %.0f | %.0f | %.2f | %s |\n", p.what, o, p.native, p.avx2, p.native / o,
+                  p.native / o >= 1.5 ? "yes" : "no");
+    }
     std::fflush(stdout);
   }
 
  private:
-  std::map<std::string, double> median_, single_;
+  std::map<std::string, double> median_, single_, min_;
 };
 
 }  // namespace
 
-BENCHMARK(ours_fk)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_fk)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_jacobian)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_jacobian)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_jdot_qd)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_jdot_qd)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_rnea)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_rnea)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_gravity)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_gravity)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_coriolis)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_coriolis)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_mass_matrix)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_mass_matrix)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_aba)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_forward_dynamics_crba)->Unit(benchmark::kNanosecond);
-BENCHMARK(kdl_forward_dynamics)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_friction)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_aba_derivatives)->Unit(benchmark::kNanosecond);
-BENCHMARK(alt_aba_derivatives_all_dual)->Unit(benchmark::kNanosecond);
-BENCHMARK(alt_aba_derivatives_finite_difference)->Unit(benchmark::kNanosecond);
-BENCHMARK(old_aba_derivatives)->Unit(benchmark::kNanosecond);
-BENCHMARK(ours_rnea_derivatives)->Unit(benchmark::kNanosecond);
-BENCHMARK(old_rnea_derivatives)->Unit(benchmark::kNanosecond);
-BENCHMARK(alt_rnea_derivatives_dual)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_plain, 7)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_noalias, 7)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_lazy, 7)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_plain, 6)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_noalias, 6)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_lazy, 6)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_plain, 3)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_noalias, 3)->Unit(benchmark::kNanosecond);
-BENCHMARK_TEMPLATE(product_lazy, 3)->Unit(benchmark::kNanosecond);
+BENCHMARK(ours_fk)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_fk)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_jacobian)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_jacobian)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_jdot_qd)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_jdot_qd)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_rnea)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_rnea)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_gravity)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_gravity)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_coriolis)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_coriolis)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_mass_matrix)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_mass_matrix)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_aba)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_forward_dynamics_crba)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(kdl_forward_dynamics)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_friction)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_aba_derivatives)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(alt_aba_derivatives_all_dual)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(alt_aba_derivatives_finite_difference)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(old_aba_derivatives)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(ours_rnea_derivatives)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(old_rnea_derivatives)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK(alt_rnea_derivatives_dual)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_plain, 7)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_noalias, 7)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_lazy, 7)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_plain, 6)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_noalias, 6)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_lazy, 6)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_plain, 3)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_noalias, 3)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
+BENCHMARK_TEMPLATE(product_lazy, 3)->Unit(benchmark::kNanosecond)->ComputeStatistics("min", min_of);
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
