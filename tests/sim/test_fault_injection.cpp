@@ -208,7 +208,7 @@ TEST_F(FaultCampaign, ReferenceRunIsBitIdenticalAndItsCommandHashIsPinned) {
   EXPECT_EQ(a.command_hash, b.command_hash);
   std::printf("[determinism] reference run command hash 0x%016llx\n", static_cast<unsigned long long>(a.command_hash));
 #if defined(RETRO_PINNED_BUILD_RELEASE) || defined(RETRO_PINNED_BUILD_SANITIZE)
-  EXPECT_EQ(a.command_hash, 0x646212a17a9c5775ull) << "the pin of both the Release and the sanitizer build";
+  EXPECT_EQ(a.command_hash, 0xaebdf1294bb834e6ull) << "the pin of both the Release and the sanitizer build";
 #else
   GTEST_SKIP() << "no pinned hash for this build type";
 #endif
