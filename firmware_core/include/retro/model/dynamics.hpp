@@ -7,6 +7,7 @@
 //   crba             M(q) (composite rigid body algorithm), symmetric positive definite
 //   mass_matrix_cholesky, forward_dynamics_crba   M = L L^T and qdd by solving with M (cross-check)
 //   aba              forward dynamics (articulated body algorithm), no friction
+//   aba_with_kinematics  aba and forward_kinematics at the same q, the joint rotations shared
 //   kinetic_energy, potential_energy            for conservation checks
 //
 // Gravity: model.gravity (base frame, m/s^2), entering as a fictitious upward base acceleration.
