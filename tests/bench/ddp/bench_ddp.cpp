@@ -433,9 +433,11 @@ constexpr double stage_multiply_adds(int nx, int nu) {
 // The core's fused multiply-add peak as this binary's flags reach it: 12 independent chains of packet
 // FMAs (enough to cover the FMA latency times the number of FMA units), 2 flops per lane. Counter
 // "gflops": flops per ns of CPU time.
+using FmaPacket = Eigen::internal::packet_traits<double>::type;
+constexpr int kFmaLanes = static_cast<int>(sizeof(FmaPacket) / sizeof(double));
 void BM_FmaPeak(benchmark::State& state) {
-  using P = Eigen::internal::packet_traits<double>::type;
-  constexpr int kLanes = Eigen::internal::unpacket_traits<P>::size;
+  using P = FmaPacket;
+  constexpr int kLanes = kFmaLanes;
   constexpr int kChains = 12;
   constexpr int kSteps = 4096;
   P acc[kChains];
@@ -671,10 +673,10 @@ class SummaryReporter : public benchmark::ConsoleReporter {
                             get("BM_P3_Riccati<" + n + ", Product::noalias>"),
                             get("BM_P3_Riccati<" + n + ", Product::lazy>"),
                             get("BM_P3_Riccati<" + n + ", Product::symmetric>")};
+      if (sb != nullptr) sb_per_stage[nx] = sb->cpu_us / kN;
       if (sb == nullptr || v[0] == nullptr) continue;
       const double base = v[0]->cpu_us;
       std::printf("  %3d %9.3f (%5.2fx)    ", nx, sb->cpu_us / kN, base / sb->cpu_us);
-      sb_per_stage[nx] = sb->cpu_us / kN;
       for (const Figure* f : v) {
         if (f == nullptr) std::printf(" %15s", "-");
         else std::printf(" %7.3f (%5.2fx)", f->cpu_us / kN, base / f->cpu_us);
@@ -691,7 +693,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       // The peak from the least time (the summary's estimate): flops over the least CPU time.
       const double peak = 2.0 * counter(pk, "fma_per_iteration") / (pk->cpu_us * 1e3);
       std::printf("  measured FMA peak of this binary (BM_FmaPeak, packet of %d doubles): %.1f GFLOP/s\n",
-                  static_cast<int>(Eigen::internal::unpacket_traits<Eigen::internal::packet_traits<double>::type>::size), peak);
+                  kFmaLanes, peak);
       for (const int nx : {7, 14, 20}) {
         if (sb_per_stage.count(nx) == 0) continue;
         const double flops = 2.0 * stage_multiply_adds(nx, kNu);
