@@ -248,7 +248,7 @@ py::list sweep(const std::string& config_path, const std::string& config_text, i
   std::string err;
   {
     py::gil_scoped_release release;
-    err = retro::tools::run_batch(batch, jobs, out, nullptr);
+    err = retro::tools::run_batch(batch, jobs, out);
   }
   if (!err.empty()) throw std::runtime_error(err);
   for (std::size_t k = 0; k < rows.size(); ++k) rows[k].summary = out[k];
