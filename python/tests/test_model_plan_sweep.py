@@ -90,7 +90,7 @@ def test_sweep_equals_cli(cli, tmp_path):
     run_cli(cli, "sweep", "--throws", 1, "--seed", 5, "--methods", "oracle,retro_sensitivity",
             "--noise-std", "0.002,0.004", "-o", table)
     with open(table, newline="") as f:
-        cli_rows = list(csv.DictReader(f))
+        cli_rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
     records = retro.sweep(throws=1, seed=5, methods=["oracle", "retro_sensitivity"], noise_std=[0.002, 0.004])
     assert len(records) == len(cli_rows) == 4
     for py, c in zip(records, cli_rows):

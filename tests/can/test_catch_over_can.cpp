@@ -107,7 +107,8 @@ struct Comparison {
   double max_dq_after = 0;          // the same after t_to (the retreat)
   double max_dtcp = 0;              // max |tcp_can - tcp_direct| in [t_from, t_to], m
   std::size_t common = 0;
-  std::size_t state_mismatches = 0; // ticks where the controller states differ
+  std::size_t state_mismatches = 0; // ticks where the controller states differ, but for the below
+  std::size_t plan_completion_mismatches = 0;  // ticks where one run still plans and the other executes
   bool finite = true;
 };
 
@@ -124,7 +125,15 @@ Comparison compare(const Run& direct, const Run& can, double t_from, double t_to
     if (it == by_tick.end()) continue;
     ++c.common;
     const tools::TraceRow& d = *it->second;
-    if (r.state != d.state) ++c.state_mismatches;
+    if (r.state != d.state) {
+      // The first plan may complete a slice earlier or later: the DDP starts from the measured joint
+      // state, which the drives quantise, and its iteration count can differ by one.
+      const int planning = static_cast<int>(control::ControllerState::planning);
+      const int executing = static_cast<int>(control::ControllerState::executing);
+      const bool plan_completion = (r.state == planning && d.state == executing) ||
+                                   (r.state == executing && d.state == planning);
+      ++(plan_completion ? c.plan_completion_mismatches : c.state_mismatches);
+    }
     if (r.t_s < t_from - 1e-9) continue;
     const double dq = (r.q - d.q).cwiseAbs().maxCoeff();
     if (r.t_s > t_to + 1e-9) {
@@ -230,6 +239,7 @@ Run check(control::CommandInterface iface, tools::ArmBackend backend) {
   EXPECT_EQ(can.summary.adjustments, direct.summary.adjustments);
   EXPECT_EQ(can.summary.replans, direct.summary.replans);
   EXPECT_EQ(d.state_mismatches, 0u);
+  EXPECT_LE(d.plan_completion_mismatches, 4u);  // at most two planning slices of two ticks
   EXPECT_EQ(d.common, can.trace.size());
   EXPECT_GT(d.common, 2000u);
   // No NaN anywhere.
