@@ -16,7 +16,7 @@ option(RETRO_BUILD_TESTS "Build the unit, integration and property tests" ON)
 option(RETRO_BUILD_BENCHMARKS "Build the Google Benchmark binaries under tests/bench" ON)
 option(RETRO_BUILD_HOST_TOOLS "Build the retro command-line tool" ON)
 option(RETRO_HEADER_CHECK "Compile every firmware_core header alone with -fno-exceptions -fno-rtti" ON)
-# Why AVX2+FMA and not -march=native: faster for Eigen at sizes 7..20 (the benchmark: docs/performance.md),
+# Why AVX2+FMA and not -march=native: faster for Eigen at sizes 7..20 (the benchmark: docs/peers.md),
 # and it keeps one binary valid on every x86-64-v3 machine so that command streams stay bit-identical.
 set(RETRO_ARCH_FLAGS "-mavx2;-mfma" CACHE STRING "Architecture flags for every target (empty for generic x86-64)")
 

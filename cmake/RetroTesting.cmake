@@ -45,7 +45,7 @@ function(retro_add_test name)
 endfunction()
 
 # retro_add_benchmark(<name> SOURCES <files...> [LIBS <targets...>])
-#   One Google Benchmark executable (not run by ctest; run it by hand, see docs/performance.md).
+#   One Google Benchmark executable (not run by ctest; run it by hand, see docs/peers.md).
 function(retro_add_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

@@ -71,7 +71,7 @@ NEXT
     timed packages install_missing host_tools/setup/packages-build.txt host_tools/setup/packages-test.txt
     mkdir -p build
     log "Release build"
-    # Benchmarks are run by hand (docs/performance.md) and never by ctest, so this tree does not build
+    # Benchmarks are run by hand (docs/peers.md) and never by ctest, so this tree does not build
     # them (their build is a large share of the CPU time); a tree configured without this flag builds them.
     # The header check (every firmware_core header alone, -fno-exceptions -fno-rtti, strict warnings)
     # runs once, in the sanitizer tree below, under clang: a second compiler's warnings for the same cost.
