@@ -1,11 +1,10 @@
 """run_catch and read_trace against `retro sim --json --trace` for the same inputs.
 
-The module and the command run the same code, compiled into two binaries. The compiler's out-of-line
-copies of a few inline functions differ between the two in the last bits, so the first torque commands
-differ at about 1e-8 relative, and the closed loop carries that to about 1e-6 relative in the cost and
-to micrometres in the miss distance. Discrete results (caught, counts, states, status) are compared
-exactly, the closed-loop numbers to the tolerances below (docs/howto-python.md); the model and the plan
-(test_model_plan_sweep.py) exactly."""
+The module and the command run the same code (the host-tools library) in two binaries, and must give
+the same bits: every summary field and every trace value is compared exactly, but the measured compute
+times. A difference means that the two binaries compiled a shared function differently (for example an
+out-of-line copy of an inline function built with other flags), which also breaks the pinned hashes'
+promise that the same inputs give the same bits."""
 import csv
 
 import numpy as np
@@ -16,8 +15,6 @@ from conftest import cli_json_lines, run_cli
 
 # measured compute times differ from run to run; everything else is deterministic
 WALL_CLOCK = {"tick_us_median", "tick_us_max", "compute_ms_total"}
-CLOSED_LOOP = {"miss_distance_m": 1e-4, "intercept_time_s": 1e-9, "cost": 1e-3, "control_cost": 1e-4,
-               "relative_speed_mps": 1e-2, "regret": 1e-3, "control_cost_difference": 1e-4}  # absolute
 
 
 def assert_summary_matches(py, cli):
@@ -25,10 +22,7 @@ def assert_summary_matches(py, cli):
     for key in cli:
         if key in WALL_CLOCK:
             continue
-        if key in CLOSED_LOOP and cli[key] is not None:
-            assert abs(py[key] - cli[key]) <= CLOSED_LOOP[key], (key, py[key], cli[key])
-        else:
-            assert py[key] == cli[key], key
+        assert py[key] == cli[key], (key, py[key], cli[key])
 
 
 def read_csv_independently(path):
@@ -64,21 +58,13 @@ def test_trace_equals_cli(both):
     header, cli_values = read_csv_independently(cli_trace)
     assert tuple(header) == retro.TRACE_COLUMNS == py_trace.columns
     assert py_trace.values.shape == cli_values.shape
-    flying = cli_values[:, header.index("ball_phase")] == 2
     for i, name in enumerate(header):
         if name == "tick_us":
             continue
-        if name in ("t_s", "state", "ball_phase", "has_intercept"):
-            np.testing.assert_allclose(py_trace.values[:, i], cli_values[:, i], rtol=0, atol=1e-6, err_msg=name)
-        elif name.startswith("ball_"):
-            # the ball's flight: one CVODE system with the arm, whose adaptive steps follow the arm, so the
-            # ball agrees to a micrometre while it flies
-            np.testing.assert_allclose(py_trace.values[flying, i], cli_values[flying, i], rtol=0, atol=1e-6,
-                                       err_msg=name)
-        else:
-            # joints (rad), TCP and intercept (m), commands (rad or N m), KL, covariance (m^2)
-            atol = {"cmd": 0.2, "max_kl": 1e-2, "icov": 1e-8}.get(name.rstrip("1234567_xyzs").rstrip("_"), 1e-3)
-            np.testing.assert_allclose(py_trace.values[:, i], cli_values[:, i], rtol=0, atol=atol, err_msg=name)
+        # the CSV holds %.9g (t_s %.6f): the module's values through the same rounding equal the CLI's
+        fmt = "%.6f" if name == "t_s" else "%.9g"
+        np.testing.assert_array_equal(np.array([float(fmt % v) for v in py_trace.values[:, i]]),
+                                      cli_values[:, i], err_msg=name)
     assert py_trace.block("q", 7).shape == (len(py_trace), 7)
     # the intercept covariance: symmetric positive semi-definite whenever there is an intercept
     cov = py_trace.values[:, header.index("icov_xx"):header.index("icov_zz") + 1]

@@ -7,7 +7,6 @@ import pytest
 
 import retro
 from conftest import run_cli
-from test_catch import CLOSED_LOOP
 
 Q = np.array([0.1, -0.6, 0.2, -2.1, 0.15, 1.6, 0.7])
 QD = np.array([0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.1])
@@ -97,12 +96,12 @@ def test_sweep_equals_cli(cli, tmp_path):
         assert py["method"] == c["method"] and py["throw"] == int(c["throw"]) and py["point"] == int(c["point"])
         assert py["caught"] == (c["caught"] == "1")
         assert py["noise_std_m"] == float(c["noise_std_m"]) and py["adjustments"] == int(c["adjustments"])
-        # closed-loop numbers: within the tolerances of test_catch.py (two binaries, see there)
+        # the same bits as the CLI's (test_catch.py says why); the table prints every double round-trip
         for key in ("miss_distance_m", "cost", "control_cost", "intercept_time_s", "regret"):
             if c[key] == "":
                 assert py[key] is None, key
             else:
-                assert abs(py[key] - float(c[key])) <= CLOSED_LOOP[key], (key, py[key], c[key])
+                assert py[key] == float(c[key]), (key, py[key], c[key])
     with pytest.raises(ValueError, match="--methods: unknown method 'nope'"):
         retro.sweep(throws=1, methods=["nope"])
     with pytest.raises(ValueError, match="controller.kl_threshold"):
