@@ -44,7 +44,7 @@ say() { printf '%s\n' "$*" | tee -a "$report"; }
 
 mounted=()
 cleanup() {
-  for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do umount -l "${mounted[$i]}" 2>/dev/null || true; done
+  for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do umount -R -l "${mounted[$i]}" 2>/dev/null || true; done
   if [ "$keep" -eq 0 ]; then
     cp "$report" "/var/tmp/retro-fresh-root-report.txt" 2>/dev/null || true
     rm -rf --one-file-system "$root"
@@ -62,11 +62,12 @@ else
     { tail -20 "$root.debootstrap.log"; exit 1; }
   mv "$root.debootstrap.log" "$root/debootstrap.log"
 fi
-for m in proc sys dev dev/pts; do
-  mkdir -p "$root/$m"
-  mount --bind "/$m" "$root/$m"
-  mounted+=("$root/$m")
-done
+# Recursive binds, so that the root sees what a booted machine has under /sys and /dev (the cgroup
+# file system that slurmd needs, /dev/pts, /dev/shm).
+mkdir -p "$root/proc" "$root/sys" "$root/dev"
+mount --bind /proc "$root/proc"; mounted+=("$root/proc")
+mount --rbind /sys "$root/sys"; mount --make-rslave "$root/sys"; mounted+=("$root/sys")
+mount --rbind /dev "$root/dev"; mount --make-rslave "$root/dev"; mounted+=("$root/dev")
 cp /etc/resolv.conf "$root/etc/resolv.conf" 2>/dev/null || true
 
 in_root() {  # a clean login-like environment: nothing of this machine's leaks in
